@@ -1,0 +1,381 @@
+"""Discrete cascade controller: two Lyapunov (sliding-surface) laws, and a PID-PID cascade.
+
+Structure (Fig. 8): the outer law computes the oil flow Q_th that makes the valve follow the
+lift profile; the inversion block turns Q_th into the servo position it needs through the
+plant's flow law, x_SK,ref = x_null + Q_th / K_q, hence x_p,ref = x_SK,ref / W; the inner law
+computes the drive voltage that makes the piezo/servo mechanics follow x_p,ref.
+
+Both laws have the same form. For a model x' = A x + B (u + c) with the sliding variable
+``s = G (x_d - x)``, ``G = [lambda, 1]`` (eqs. 23-25), the Lyapunov function V = s^2/2 decreases
+as V' = -eta s^2 when s' = -eta s (eqs. 26-31), which gives (eqs. 32-35 with the signs
+corrected)::
+
+    u = (G B)^-1 G (x_d' - A x + eta (x_d - x)) - c
+
+Sampled at Ts, the sliding dynamics s' = -eta s are discretised:
+
+* Forward Euler, s(k+1) = (1 - eta Ts) s(k): the law above with eta; stable only for
+  eta < 2/Ts (eq. 39);
+* Backward Euler, s(k+1) = s(k) / (1 + eta Ts): the law above with
+  eta_BE = eta / (1 + eta Ts) < 1/Ts; contracting for every eta > 0 (eq. 41).
+
+The reference derivative x_d' is a backward difference (x_d(k) - x_d(k-1))/Ts where it is not
+given analytically, as in eq. (42).
+
+Inner loop (piezo/servo mechanics, eqs. 16-22 corrected): x = [x_p, v_p]::
+
+    A_n = [[0, 1], [-c_n/a_n, -b_n/a_n]],  B_n = [0, K_x b / a_n],  u = V_in,  c = a (-1)^q / b
+
+with the hysteresis bounds of eqs. (11)-(13), dx_p = -a + b V_in while the voltage rises (lower
+branch, q = 1) and dx_p = a + b V_in while it falls (upper branch, q = 2); the branch follows
+the direction of the desired piezo motion. (The paper's a(-1)^q / (3 K_x b) carries a stray
+factor 3 and a K_x that belongs to B_n.)
+
+Outer loop (valve): x = [x_v, v_v], tracking the position (Fig. 10) and not only the velocity.
+With the hydraulic lag T_H neglected (p follows V_H b_m), the linear model of Fig. 7 gives::
+
+    T_M v' = d_m Q_th - c_m v - V_M F_gas
+
+(d_m, c_m of eqs. 52-53), so A_m = [[0, 1], [0, -c_m/T_M]], B_m = [0, d_m/T_M],
+c = -V_M F_gas / d_m with the modelled gas force as feed-forward. The neglected lag and every
+model mismatch make the cancellation error Delta of eq. (37).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .params import (P, ControllerParams, HydraulicParams, PiezoElectricalParams, PIDParams,
+                     ServoValveParams, _Checked)
+
+__all__ = ["ControllerModel", "CascadeController", "PIDCascadeController", "error_recursion"]
+
+
+_PZ, _SV, _HY = PiezoElectricalParams(), ServoValveParams(), HydraulicParams()
+
+
+@dataclass(frozen=True)
+class ControllerModel(_Checked):
+    """The controller's own copy of the plant model (defaults: the nominal plant)."""
+
+    a_n: float = P(_SV.a_n, "kg", 0, 1e3, "generalised mass of the piezo/servo mechanics, eq. (19)",
+                   "nominal plant", lo_open=True)
+    b_n: float = P(_SV.b_n, "N s/m", 0, 1e9, "generalised damping, eq. (20)", "nominal plant")
+    c_n: float = P(_SV.c_n, "N/m", 0, 1e11, "generalised stiffness, eq. (21)", "nominal plant", lo_open=True)
+    K_x: float = P(_SV.K_x, "N/m", 0, 1e11, "piezo stiffness", "nominal plant", lo_open=True)
+    W: float = P(_SV.W, "", 0, 1e3, "stroke ratio", "nominal plant", lo_open=True)
+    b_hyst: float = P(_PZ.D_x, "m/V", 0, 1e-3, "slope b of the hysteresis bounds, eqs. (11)-(13)",
+                      "nominal plant (D_x)", lo_open=True)
+    a_hyst: float = P(_PZ.D_x * _PZ.V_h, "m", 0, 1e-3, "half band a of the hysteresis bounds",
+                      "nominal plant (D_x V_h)")
+    T_H: float = P(_HY.T_H, "s", 0, 1, "hydraulic time constant", "nominal plant", lo_open=True)
+    T_M: float = P(_HY.T_M, "s", 0, 10, "mechanical time constant", "nominal plant", lo_open=True)
+    V_H: float = P(_HY.V_H, "Pa s/m3", 0, 1e16, "hydraulic steady-state factor", "nominal plant", lo_open=True)
+    V_M: float = P(_HY.V_M, "m/(N s)", 0, 1e3, "mechanical steady-state factor", "nominal plant", lo_open=True)
+    A_AK: float = P(_HY.A_AK, "m2", 0, 1, "piston area", "nominal plant", lo_open=True)
+    K2Lidx: float = P(_HY.K2Lidx, "m2", 0, 1, "velocity-dependent leakage", "nominal plant")
+    K_q: float = P(_HY.K_q, "m2/s", 0, 1e3, "servo valve flow gain", "nominal plant", lo_open=True)
+    x_sk_null: float = P(_HY.x_sk_null, "m", -0.1, 0.1, "servo middle position", "nominal plant")
+    F_gas_peak: float = P(_HY.F_gas_peak, "N", 0, 1e5, "modelled gas force peak", "nominal plant")
+    x_gas: float = P(_HY.x_gas, "m", 0, 1, "modelled gas force decay length", "nominal plant", lo_open=True)
+    p_S: float = P(_HY.p_S, "Pa", 0, 1e9, "supply pressure (limit of the pressure estimate)", "nominal plant",
+                   lo_open=True)
+
+    @classmethod
+    def from_plant(cls, piezo: PiezoElectricalParams, servo: ServoValveParams, hyd: HydraulicParams):
+        return cls(a_n=servo.a_n, b_n=servo.b_n, c_n=servo.c_n, K_x=servo.K_x, W=servo.W,
+                   b_hyst=piezo.D_x, a_hyst=piezo.D_x * piezo.V_h, T_H=hyd.T_H, T_M=hyd.T_M,
+                   V_H=hyd.V_H, V_M=hyd.V_M, A_AK=hyd.A_AK, K2Lidx=hyd.K2Lidx, K_q=hyd.K_q,
+                   x_sk_null=hyd.x_sk_null, F_gas_peak=hyd.F_gas_peak, x_gas=hyd.x_gas, p_S=hyd.p_S)
+
+    @property
+    def c_m(self) -> float:
+        return 1.0 + self.V_H * self.V_M * self.A_AK * (self.A_AK + self.K2Lidx)
+
+    @property
+    def d_m(self) -> float:
+        return self.V_H * self.V_M * self.A_AK
+
+
+def error_recursion(method: str, eta: float, Ts: float, delta, e0: float = 0.0):
+    """The discrete error models of the paper for a scalar error, returned as a list.
+
+    ``method`` 'forward': e(k) = (1 - Ts eta) e(k-1) + Ts Delta(k-1)          eq. (39)
+    ``method`` 'backward': e(k) = (e(k-1) + Ts Delta(k)) / (1 + Ts eta)       eqs. (40)-(41)
+
+    ``delta`` is a sequence of cancellation errors Delta(k). (Eq. (41) as printed evaluates
+    Delta at k-1; solving eq. (40) for e(k) gives Delta(k), used here.)
+    """
+    e = [float(e0)]
+    if method == "forward":
+        for k in range(1, len(delta)):
+            e.append((1.0 - Ts * eta) * e[-1] + Ts * delta[k - 1])
+    elif method == "backward":
+        for k in range(1, len(delta)):
+            e.append((e[-1] + Ts * delta[k]) / (1.0 + Ts * eta))
+    else:
+        raise ValueError(f"method must be 'forward' or 'backward', not {method!r}")
+    return e
+
+
+class _Sampled:
+    """Sampling-grid bookkeeping shared by both controllers."""
+
+    def _init_sampling(self, Ts: float):
+        self.Ts = Ts
+        self.k = 0            # samples taken
+        self.V_in = 0.0
+
+    def _update_branch(self, x_ref: float):
+        """Hysteresis branch q from the direction of the desired piezo motion.
+
+        q = 1 (lower bound, eq. 12) while x_p,ref rises, q = 2 (upper bound, eq. 13) while it
+        falls. The direction changes only once the reference has moved back from its last
+        extremum by ``branch_deadband`` times the band a: small wiggles of a reference that
+        carries feedback must not flip the +-a/b switching term (a 2 V_h voltage step).
+        """
+        d = self.p.branch_deadband * self.m.a_hyst * self.m.K_x / self.m.c_n
+        if self.x_ext is None:
+            self.x_ext = x_ref
+        elif self.q == 1:
+            if x_ref > self.x_ext:
+                self.x_ext = x_ref
+            elif x_ref < self.x_ext - d:
+                self.q, self.x_ext = 2, x_ref
+        else:
+            if x_ref < self.x_ext:
+                self.x_ext = x_ref
+            elif x_ref > self.x_ext + d:
+                self.q, self.x_ext = 1, x_ref
+
+    def on_grid(self, t: float) -> bool:
+        """True when ``t`` is a sampling instant (to 1e-9 of a sample)."""
+        n = t / self.Ts
+        return abs(n - round(n)) < 1e-6
+
+    def check_step(self, t: float, h: float):
+        """Raise ``ValueError`` unless the step [t, t+h] starts on the grid or lies inside one sample."""
+        ratio = self.Ts / h
+        if h <= 0 or not math.isfinite(h):
+            raise ValueError(f"communication step {h!r} s must be positive")
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(
+                f"communication step {h:.6g} s does not divide the sampling time Ts = {self.Ts:.6g} s; "
+                "the controller can only run with steps Ts/n")
+
+
+class CascadeController(_Sampled):
+    """The paper's cascade of two sampled Lyapunov laws (Backward or Forward Euler)."""
+
+    INPUTS = ("x_v_ref", "v_v_ref", "a_v_ref", "x_v", "v_v", "x_p", "v_p")
+
+    def __init__(self, params: ControllerParams | None = None, model: ControllerModel | None = None):
+        self.p = params or ControllerParams()
+        self.m = model or ControllerModel()
+        self._init_sampling(self.p.Ts)
+        self.reset()
+
+    def reset(self):
+        self.k = 0
+        self.V_in = 0.0
+        self.q = 1
+        self.x_p_ref_prev = None
+        self.v_p_ref_prev = 0.0
+        self.gas_armed = True
+        self.Q_th_ref = 0.0
+        self.x_sk_ref = 0.0
+        self.x_p_ref = 0.0
+        self.s_outer = 0.0
+        self.s_inner = 0.0
+        self.F_gas_model = 0.0
+        self.saturated = False
+        self.a_ref_prev = None
+        self.p_hat = 0.0
+        self.v_hat = 0.0
+        self.x_ext = None
+        self.meas_prev = None
+        self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
+
+    def _update_pressure(self, x_p: float, v_v: float, x_v: float, F_gas: float):
+        """Observer of (v_v, p) on the model of Fig. 7 with the measured velocity as output.
+
+        Prediction over the last sample (Euler, Ts << T_H) with the flow from the measured servo
+        position W x_p, corrected by the velocity innovation with gains that place both observer
+        poles at -omega_obs. Seated (x_v < 1 um) the innovation is off: the seat, not the
+        pressure, holds the valve.
+        """
+        m, Ts = self.m, self.Ts
+        if self.meas_prev is not None:
+            xp0, vv0, F0, seated = self.meas_prev
+            Q = self.Q_th_ref if self.p.observer_flow == 0 else m.K_q * (m.W * 0.5 * (xp0 + x_p) - m.x_sk_null)
+            v_mean = 0.5 * (vv0 + v_v)
+            innov = 0.0 if seated else vv0 - self.v_hat
+            dv = (m.V_M * (m.A_AK * self.p_hat - F0) - self.v_hat) / m.T_M + self._L1 * innov
+            dp = (m.V_H * (Q - (m.A_AK + m.K2Lidx) * v_mean) - self.p_hat) / m.T_H + self._L2 * innov
+            self.v_hat = 0.0 if seated else self.v_hat + Ts * dv
+            self.p_hat = min(max(self.p_hat + Ts * dp, -m.p_S), m.p_S)
+        self.meas_prev = (x_p, v_v, F_gas, x_v < 1e-6)
+
+    def _observer_gains(self, omega: float):
+        m = self.m
+        L1 = 2.0 * omega - 1.0 / m.T_M - 1.0 / m.T_H
+        L2 = (omega * omega - (1.0 / m.T_M + L1) / m.T_H) * m.T_M / (m.V_M * m.A_AK)
+        return L1, L2
+
+    def get_state(self) -> dict:
+        return {k: getattr(self, k) for k in self._STATE}
+
+    def set_state(self, s: dict):
+        for k in self._STATE:
+            setattr(self, k, s[k])
+
+    _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
+              "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
+              "v_hat", "x_ext", "meas_prev")
+
+    def _eta(self, eta: float) -> float:
+        Ts = self.Ts
+        return eta / (1.0 + eta * Ts) if self.p.method == 0 else eta
+
+    def gas_model(self, x_v: float, v_ref: float) -> float:
+        """Modelled gas force: armed while seated, dropped once the reference closes the valve."""
+        m = self.m
+        if x_v <= 1e-6 and v_ref >= 0.0:
+            self.gas_armed = True
+        elif v_ref < 0.0:
+            self.gas_armed = False
+        if not (self.gas_armed and self.p.gas_feedforward):
+            return 0.0
+        return m.F_gas_peak * math.exp(-max(x_v, 0.0) / m.x_gas)
+
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
+        """One sample: measurements and reference at t_k in, drive voltage V_in(k) out."""
+        m, p, Ts = self.m, self.p, self.Ts
+        # Pressure estimate: the model's pressure block driven by the measured servo position
+        # (W x_p) and valve velocity of the last sample, integrated exactly over Ts.
+        F_gas = self.gas_model(x_v, v_v_ref)
+        self._update_pressure(x_p, v_v, x_v, F_gas)
+        # Outer law on x = [x_v, v_v, a_v], a_v from the mechanical block and the pressure estimate.
+        self.F_gas_model = F_gas
+        dF_gas = -F_gas * v_v / m.x_gas
+        a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
+        j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / Ts
+        self.a_ref_prev = a_v_ref
+        lam = p.lambda_outer
+        e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
+        s_o = lam * lam * e_x + 2.0 * lam * e_v + e_a
+        a_m, b_m, c_m, d_m = m.T_H * m.T_M, m.T_H + m.T_M, m.c_m, m.d_m
+        Q = (a_m * (j_ref + lam * lam * e_v + 2.0 * lam * e_a + self._eta(p.eta_outer) * s_o)
+             + c_m * v_v + b_m * a_hat + m.V_M * (F_gas + m.T_H * dF_gas)) / d_m
+        if x_v_ref <= 0.0 and v_v_ref == 0.0:
+            Q = -m.K_q * p.hold_opening           # dwell: hold the valve on its seat
+            s_o = 0.0
+        self.s_outer = s_o
+        self.Q_th_ref = Q
+        # Inversion block: flow -> servo position -> piezo position.
+        self.x_sk_ref = m.x_sk_null + Q / m.K_q
+        x_ref = self.x_sk_ref / m.W
+        self.x_p_ref = x_ref
+        return self.inner(x_ref, x_p, v_p)
+
+    def inner(self, x_ref: float, x_p: float, v_p: float) -> float:
+        """Inner law: piezo position reference and measurement -> drive voltage V_in(k)."""
+        m, p, Ts = self.m, self.p, self.Ts
+        if self.x_p_ref_prev is None:
+            v_ref = 0.0
+        else:
+            v_ref = (x_ref - self.x_p_ref_prev) / Ts
+        a_ref = p.inner_accel_ff * (v_ref - self.v_p_ref_prev) / Ts if self.x_p_ref_prev is not None else 0.0
+        self.x_p_ref_prev, self.v_p_ref_prev = x_ref, v_ref
+        lam = p.lambda_inner
+        s_i = lam * (x_ref - x_p) + (v_ref - v_p)
+        gb_i = m.K_x * m.b_hyst / m.a_n
+        GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
+        V = (lam * v_ref + a_ref - GAx + self._eta(p.eta_inner) * s_i) / gb_i
+        self._update_branch(x_ref)
+        if p.hysteresis_compensation:
+            V -= (-1) ** self.q * m.a_hyst / m.b_hyst
+        self.s_inner = s_i
+        V_sat = min(max(V, p.V_min), p.V_max)
+        self.saturated = V_sat != V
+        self.V_in = V_sat
+        self.k += 1
+        return V_sat
+
+
+class PIDCascadeController(_Sampled):
+    """PID-PID cascade with feed-forward (the structure named in the paper's introduction).
+
+    Outer PID on the valve position gives a velocity correction; with the velocity feed-forward
+    and the model's flow gain it gives the flow; the same inversion block gives x_p,ref; the
+    inner PID on the piezo position plus the static model inverse (c_n x_p,ref / (K_x b)) and the
+    hysteresis switching feed-forward gives the voltage. Integrators are clamped when the voltage
+    saturates (anti-windup by conditional integration).
+    """
+
+    INPUTS = CascadeController.INPUTS
+
+    def __init__(self, params: PIDParams | None = None, model: ControllerModel | None = None):
+        self.p = params or PIDParams()
+        self.m = model or ControllerModel()
+        self._init_sampling(self.p.Ts)
+        self.reset()
+
+    _STATE = ("k", "V_in", "q", "i_outer", "i_inner", "x_p_ref_prev", "gas_armed", "Q_th_ref",
+              "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "x_ext")
+
+    get_state = CascadeController.get_state
+    set_state = CascadeController.set_state
+    gas_model = CascadeController.gas_model
+
+    def reset(self):
+        self.k = 0
+        self.V_in = 0.0
+        self.q = 1
+        self.i_outer = 0.0
+        self.i_inner = 0.0
+        self.x_p_ref_prev = None
+        self.gas_armed = True
+        self.Q_th_ref = self.x_sk_ref = self.x_p_ref = 0.0
+        self.s_outer = self.s_inner = 0.0
+        self.F_gas_model = 0.0
+        self.saturated = False
+        self.x_ext = None
+
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
+        m, p, Ts = self.m, self.p, self.Ts
+        F_gas = self.gas_model(x_v, v_v_ref)
+        self.F_gas_model = F_gas
+        e_x, e_v = x_v_ref - x_v, v_v_ref - v_v
+        if not self.saturated:
+            self.i_outer += Ts * e_x
+        v_cmd = v_v_ref + p.kp_outer * e_x + p.ki_outer * self.i_outer + p.kd_outer * e_v
+        # Flow feed-forward from the steady state of (49) plus the acceleration and gas terms.
+        Q = (m.c_m * v_cmd + m.T_M * a_v_ref + m.V_M * F_gas) / m.d_m
+        if x_v_ref <= 0.0 and v_v_ref == 0.0:
+            Q = -m.K_q * p.hold_opening
+            self.i_outer = 0.0
+        self.s_outer = e_x
+        self.Q_th_ref = Q
+        self.x_sk_ref = m.x_sk_null + Q / m.K_q
+        x_ref = self.x_sk_ref / m.W
+        self.x_p_ref = x_ref
+        v_ref = 0.0 if self.x_p_ref_prev is None else (x_ref - self.x_p_ref_prev) / Ts
+        self.x_p_ref_prev = x_ref
+        e_p = x_ref - x_p
+        if not self.saturated:
+            self.i_inner += Ts * e_p
+        # PID correction as an extra free-stroke command, through the static model inverse
+        # c_n x + b_n x' = K_x (b V + (-1)^q a).
+        dx_cmd = p.kp_inner * e_p + p.ki_inner * self.i_inner + p.kd_inner * (v_ref - v_p)
+        V = (m.c_n * (x_ref + dx_cmd) + m.b_n * v_ref) / (m.K_x * m.b_hyst)
+        self._update_branch(x_ref)
+        if p.hysteresis_compensation:
+            V -= (-1) ** self.q * m.a_hyst / m.b_hyst
+        self.s_inner = e_p
+        V_sat = min(max(V, p.V_min), p.V_max)
+        self.saturated = V_sat != V
+        self.V_in = V_sat
+        self.k += 1
+        return V_sat
