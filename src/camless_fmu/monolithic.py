@@ -73,8 +73,9 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
         stop_time = lift.cycle_time
     n = int(round(stop_time / Ts))
     pz, sv, hy = PiezoElectrical(cfg.piezo), ServoValve(cfg.servo), HydraulicPlant(cfg.hydraulic)
-    hy.reset()
-    sv.reset(dx_p=0.0, F_sk=hy.F_sk)
+    sv.reset(dx_p=0.0, F_sk=0.0)
+    hy.reset(x_sk=sv.x_sk)
+    sv.F_sk = hy.F_sk
     pz.reset(V_in=0.0, F_z=sv.F_z)
     rec = {k: np.empty(n + 1) for k in SIGNALS}
     rec["time"] = np.arange(n + 1) * Ts

@@ -47,9 +47,13 @@ class ServoValve:
         self.reset()
 
     def reset(self, dx_p: float = 0.0, F_sk: float = 0.0):
-        """Start at the static equilibrium for the given free stroke and load."""
+        """Start at rest at the static equilibrium of the free stroke ``dx_p`` alone.
+
+        The hydraulic force ``F_sk`` is stored (it acts from the first step on) but does not move
+        the initial position: that keeps the initialization free of the loop x_SK -> F_sk -> x_SK.
+        """
         p = self.p
-        self.x = (p.K_x * dx_p + p.W * F_sk) / p.c_n
+        self.x = p.K_x * dx_p / p.c_n
         self.v = 0.0
         self.dx_p = float(dx_p)
         self.F_sk = float(F_sk)

@@ -1,0 +1,389 @@
+"""The FMI 2.0 co-simulation interface, written once for every component.
+
+Each FMU is described by an :class:`FmuSpec`: its parameter records (whose field metadata give
+name, unit, range and description), its input and output ports, and an adapter that builds and
+steps the FMI-free physics core. :class:`CamlessSlave` turns a spec into a pythonfmu slave:
+
+* the complete ``modelDescription.xml``: units with their SI base-unit exponents, ``min`` and
+  ``max``, descriptions, a ``DefaultExperiment`` with the 20 us step, a ``ModelStructure`` with
+  honest ``dependencies`` (no output depends directly on an input while stepping: outputs are
+  computed by ``doStep``) and a complete ``InitialUnknowns`` list (at initialization some outputs
+  do depend on inputs, e.g. the hydraulic seated pressure on the servo position);
+* value access through one flat list indexed by value reference (pythonfmu's per-variable
+  getter and setter closures cost more than the step itself);
+* ``fmi2GetFMUstate``/``fmi2SetFMUstate`` with the complete internal state (the core's state,
+  not only the registered variables), serialisable;
+* no Python exception ever reaches pythonfmu during a step: pythonfmu 0.7 turns an exception into
+  ``fmi2Fatal`` and destroys the Python instance. A bad parameter, a NaN or infinite input, a
+  step off the controller's grid or a failing core is logged with the ``logStatusError``
+  category naming the variable and value, and ``fmi2DoStep`` returns ``fmi2Discard`` (the only
+  non-fatal failure status a pythonfmu slave can return); the instance then refuses further
+  steps until ``fmi2Reset``.
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime
+import math
+import uuid
+from dataclasses import dataclass, field, fields
+from typing import Any, Callable, Sequence
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+from . import __version__
+from .params import ParameterError
+
+__all__ = ["Port", "FmuSpec", "CamlessSlave", "UNIT_EXPONENTS", "hold_script_namespace"]
+
+
+def hold_script_namespace(namespace: dict) -> None:
+    """Take one reference to an FMU script's module namespace; call it at the script's top level.
+
+    pythonfmu 0.7's ``findClass()`` executes the script's source again in the module namespace on
+    every ``fmi2Instantiate`` and then calls ``Py_DECREF`` on ``PyModule_GetDict()``'s borrowed
+    reference. A script with no functions of its own holds few references to its namespace, so
+    the second instance in a process frees it and crashes. One reference taken per execution of
+    the script balances the release.
+    """
+    import ctypes
+
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
+
+#: SI base-unit exponents (kg, m, s, A) of every unit used, for ``UnitDefinitions``.
+UNIT_EXPONENTS = {
+    "m": dict(m=1), "s": dict(s=1), "kg": dict(kg=1), "A": dict(A=1),
+    "m/s": dict(m=1, s=-1), "m/s2": dict(m=1, s=-2), "m/s3": dict(m=1, s=-3),
+    "N": dict(kg=1, m=1, s=-2), "N/m": dict(kg=1, s=-2), "N s/m": dict(kg=1, s=-1),
+    "V": dict(kg=1, m=2, s=-3, A=-1), "Ohm": dict(kg=1, m=2, s=-3, A=-2),
+    "F": dict(kg=-1, m=-2, s=4, A=2), "C/N": dict(kg=-1, m=-1, s=3, A=1),
+    "m/V": dict(kg=-1, m=-1, s=3, A=1), "Pa": dict(kg=1, m=-1, s=-2),
+    "m2": dict(m=2), "m3": dict(m=3), "m3/s": dict(m=3, s=-1), "m2/s": dict(m=2, s=-1),
+    "m3/(s Pa)": dict(kg=-1, m=4, s=1), "Pa s/m3": dict(kg=1, m=-4, s=-1),
+    "m/(N s)": dict(kg=-1, s=1), "kg/m3": dict(kg=1, m=-3), "1/s": dict(s=-1),
+    "1/s2": dict(s=-2), "rad/s": dict(s=-1), "1/min": dict(s=-1), "deg": dict(),
+    "m3/s2": dict(m=3, s=-2),
+}
+_UNIT_FACTOR = {"1/min": 1.0 / 60.0, "deg": math.pi / 180.0}
+
+
+@dataclass(frozen=True)
+class Port:
+    """An input or output of an FMU (Real)."""
+
+    name: str
+    unit: str
+    description: str
+    start: float = 0.0
+    #: outputs only: the inputs this output depends on at initialization
+    init_depends: tuple = ()
+    kind: str = "real"     # "real" or "int"
+
+
+@dataclass
+class FmuSpec:
+    """Everything that defines one FMU; the single source of its variables."""
+
+    model_name: str
+    description: str
+    params: Sequence[tuple]          # (prefix, record type), prefix '' or 'model.'
+    inputs: Sequence[Port]
+    outputs: Sequence[Port]
+    create: Callable                 # create(records: dict[prefix -> record]) -> core
+    initialize: Callable             # initialize(core, inputs list, start_time)
+    step: Callable                   # step(core, inputs list, t, h) -> outputs list
+    read: Callable                   # read(core) -> outputs list
+    stop_time: float = 0.015         # one engine cycle at 8000 rpm
+    step_size: float = 20e-6
+    check_step: Callable | None = None   # check_step(core, t, h) raises ValueError if refused
+
+    def variables(self):
+        """(name, causality, kind, unit, start, min, max, description, record-prefix, field)."""
+        out = []
+        for prefix, rec in self.params:
+            for f in fields(rec):
+                m = f.metadata
+                out.append(dict(name=prefix + f.name, causality="parameter", kind=m.get("kind", "real"),
+                                unit=m["unit"], start=f.default, min=m["min"], max=m["max"],
+                                description=f"{m['description']} [{m['source']}]", prefix=prefix,
+                                field=f.name))
+        for p in self.inputs:
+            out.append(dict(name=p.name, causality="input", kind=p.kind, unit=p.unit, start=p.start,
+                            min=None, max=None, description=p.description))
+        for p in self.outputs:
+            out.append(dict(name=p.name, causality="output", kind=p.kind, unit=p.unit, start=None,
+                            min=None, max=None, description=p.description, init_depends=p.init_depends))
+        return out
+
+
+def _fmt(x) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, int):
+        return str(x)
+    return f"{float(x):.17g}"
+
+
+class CamlessSlave(Fmi2Slave):
+    """pythonfmu slave driven by the class attribute ``spec`` (an :class:`FmuSpec`)."""
+
+    spec: FmuSpec = None
+    author = "camless-fmu"
+    license = "MIT"
+    version = __version__
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        spec = type(self).spec
+        self.modelName = spec.model_name
+        self.description = spec.description
+        self._vars = spec.variables()
+        self._vals = [v["start"] for v in self._vars]
+        self._kind = [v["kind"] for v in self._vars]
+        self._param_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "parameter"]
+        self._in_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "input"]
+        self._out_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "output"]
+        self._param_set = frozenset(self._param_vrs)
+        self._real_set = frozenset(i for i, k in enumerate(self._kind) if k == "real")
+        self._int_set = frozenset(i for i, k in enumerate(self._kind) if k == "int")
+        self._bool_set = frozenset(i for i, k in enumerate(self._kind) if k == "bool")
+        self._core = None
+        self._phase = "instantiated"
+        self._time = 0.0
+        self._start_time = 0.0
+        self._failed = None        # message of the error that stopped the instance
+        self._init_dirty = True
+        # The variables are registered for pythonfmu's bookkeeping only (value references,
+        # names); all access goes through self._vals.
+        self.vars.clear()
+
+    # -- model description -------------------------------------------------------------------
+    def to_xml(self, model_options: dict | None = None) -> Element:
+        spec = type(self).spec
+        t = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+        guid = uuid.uuid5(uuid.NAMESPACE_URL, f"camless-fmu/{spec.model_name}/{__version__}")
+        root = Element("fmiModelDescription", dict(
+            fmiVersion="2.0", modelName=spec.model_name, guid="{%s}" % guid,
+            description=spec.description, author=type(self).author, version=__version__,
+            license=type(self).license, generationTool=f"camless-fmu {__version__} on pythonfmu",
+            generationDateAndTime=t, variableNamingConvention="structured",
+            numberOfEventIndicators="0"))
+        SubElement(root, "CoSimulation", dict(
+            modelIdentifier=spec.model_name, needsExecutionTool="true",
+            canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
+            maxOutputDerivativeOrder="0", canRunAsynchronuously="false",
+            canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
+            canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+            providesDirectionalDerivative="false"))
+        units = sorted({v["unit"] for v in self._vars if v["unit"]})
+        if units:
+            ud = SubElement(root, "UnitDefinitions")
+            for u in units:
+                if u not in UNIT_EXPONENTS:
+                    raise ValueError(f"{spec.model_name}: unit {u!r} has no SI definition in UNIT_EXPONENTS")
+                ue = SubElement(ud, "Unit", dict(name=u))
+                base = {k: str(e) for k, e in UNIT_EXPONENTS[u].items()}
+                if u in _UNIT_FACTOR:
+                    base["factor"] = _fmt(_UNIT_FACTOR[u])
+                SubElement(ue, "BaseUnit", base)
+        cats = SubElement(root, "LogCategories")
+        for name, desc in self.log_categories.items():
+            SubElement(cats, "Category", dict(name=name, description=desc))
+        SubElement(root, "DefaultExperiment", dict(startTime="0.0", stopTime=_fmt(spec.stop_time),
+                                                    stepSize=_fmt(spec.step_size)))
+        mv = SubElement(root, "ModelVariables")
+        for vr, v in enumerate(self._vars):
+            attrs = dict(name=v["name"], valueReference=str(vr), description=v["description"],
+                         causality=v["causality"])
+            if v["causality"] == "parameter":
+                attrs.update(variability="fixed", initial="exact")
+            elif v["causality"] == "input":
+                attrs["variability"] = "continuous" if v["kind"] == "real" else "discrete"
+            else:
+                attrs["variability"] = "continuous" if v["kind"] == "real" else "discrete"
+                attrs["initial"] = "calculated"
+            sv = SubElement(mv, "ScalarVariable", attrs)
+            tag = {"real": "Real", "int": "Integer", "bool": "Boolean"}[v["kind"]]
+            ta = {}
+            if v["kind"] == "real" and v["unit"]:
+                ta["unit"] = v["unit"]
+            if v["kind"] in ("real", "int"):
+                if v["min"] is not None:
+                    ta["min"] = _fmt(v["min"] if v["kind"] == "real" else int(v["min"]))
+                if v["max"] is not None:
+                    ta["max"] = _fmt(v["max"] if v["kind"] == "real" else int(v["max"]))
+            if v["start"] is not None:
+                start = v["start"]
+                if v["kind"] == "bool":
+                    ta["start"] = "true" if start else "false"
+                elif v["kind"] == "int":
+                    ta["start"] = str(int(start))
+                else:
+                    ta["start"] = _fmt(float(start))
+            SubElement(sv, tag, ta)
+        ms = SubElement(root, "ModelStructure")
+        index = {v["name"]: i + 1 for i, v in enumerate(self._vars)}
+        outs = SubElement(ms, "Outputs")
+        for vr in self._out_vrs:
+            SubElement(outs, "Unknown", dict(index=str(vr + 1), dependencies=""))
+        init = SubElement(ms, "InitialUnknowns")
+        for vr in self._out_vrs:
+            deps = self._vars[vr].get("init_depends", ())
+            attrs = dict(index=str(vr + 1), dependencies=" ".join(str(index[d]) for d in deps))
+            if deps:
+                attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
+            SubElement(init, "Unknown", attrs)
+        return root
+
+    # -- logging -----------------------------------------------------------------------------
+    def _error(self, msg: str) -> bool:
+        self._failed = msg
+        self.log(msg, Fmi2Status.error, "logStatusError")
+        return False
+
+    # -- value access ------------------------------------------------------------------------
+    def get_real(self, vrs):
+        if self._phase == "init" and self._init_dirty:
+            self._initialize_core()
+        v = self._vals
+        return [float(v[i]) for i in vrs]
+
+    def get_integer(self, vrs):
+        if self._phase == "init" and self._init_dirty:
+            self._initialize_core()
+        v = self._vals
+        return [int(v[i]) for i in vrs]
+
+    def get_boolean(self, vrs):
+        v = self._vals
+        return [bool(v[i]) for i in vrs]
+
+    def get_string(self, vrs):
+        raise TypeError(f"{self.modelName} has no String variables (value references {list(vrs)})")
+
+    def _set(self, vrs, values, allowed, cast):
+        v = self._vals
+        for vr, x in zip(vrs, values):
+            if vr not in allowed:
+                self.log(f"value reference {vr} is not a variable of this type", Fmi2Status.error,
+                         "logStatusError")
+                self._failed = self._failed or f"set of value reference {vr} of the wrong type"
+                continue
+            if vr in self._param_set and self._phase == "step":
+                name = self._vars[vr]["name"]
+                self._error(f"parameter {name} cannot be changed after initialization "
+                            f"(set to {x!r} at t={self._time:g} s)")
+                continue
+            v[vr] = cast(x)
+        self._init_dirty = True
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, self._real_set, float)
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, self._int_set | self._bool_set, int)
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, self._bool_set, bool)
+
+    # -- life cycle --------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = self._time = float(start_time)
+
+    def enter_initialization_mode(self, *args):
+        self._phase = "init"
+        self._init_dirty = True
+
+    def exit_initialization_mode(self):
+        self._initialize_core()
+        self._phase = "step"
+
+    def _records(self):
+        spec = type(self).spec
+        records = {}
+        for prefix, rec in spec.params:
+            kw = {}
+            for vr in self._param_vrs:
+                var = self._vars[vr]
+                if var["prefix"] == prefix:
+                    kw[var["field"]] = self._vals[vr]
+            records[prefix] = rec(**kw)
+        return records
+
+    def _initialize_core(self):
+        self._init_dirty = False
+        spec = type(self).spec
+        try:
+            records = self._records()
+            self._core = spec.create(records)
+            inputs = [self._vals[i] for i in self._in_vrs]
+            bad = [(self._vars[i]["name"], x) for i, x in zip(self._in_vrs, inputs) if not math.isfinite(x)]
+            if bad:
+                raise ParameterError(", ".join(f"input {n} = {x!r} at initialization" for n, x in bad))
+            spec.initialize(self._core, inputs, self._start_time)
+            self._write_outputs(spec.read(self._core))
+            self._failed = None
+        except Exception as e:  # noqa: BLE001 - reported through the FMI logger
+            self._core = None
+            self._error(f"{self.modelName} '{self.instance_name}': {e}")
+
+    def _write_outputs(self, y):
+        v = self._vals
+        for vr, x in zip(self._out_vrs, y):
+            v[vr] = x
+
+    def do_step(self, current_time, step_size):
+        if self._failed is not None:
+            self.log(f"{self.modelName} '{self.instance_name}' refuses to step at t={current_time:g} s "
+                     f"after an error ({self._failed}); call fmi2Reset", Fmi2Status.error, "logStatusError")
+            return False
+        if self._core is None:
+            return self._error("doStep called before initialization")
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            return self._error(f"communication step {step_size!r} s must be positive and finite")
+        if abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)) + 1e-15:
+            return self._error(f"doStep at t={current_time!r} s but the FMU is at t={self._time!r} s "
+                               "(use fmi2SetFMUstate to go back)")
+        v = self._vals
+        u = [v[i] for i in self._in_vrs]
+        spec = type(self).spec
+        if not math.isfinite(sum(u)):
+            bad = ", ".join(f"{self._vars[i]['name']} = {v[i]!r}" for i in self._in_vrs
+                            if not math.isfinite(v[i]))
+            return self._error(f"non-finite input at t={current_time:g} s: {bad}")
+        try:
+            if spec.check_step is not None:
+                spec.check_step(self._core, current_time, step_size)
+            y = spec.step(self._core, u, current_time, step_size)
+        except Exception as e:  # noqa: BLE001 - reported through the FMI logger
+            return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
+        if not math.isfinite(sum(y)):
+            bad = ", ".join(f"{p.name} = {x!r}" for p, x in zip(spec.outputs, y) if not math.isfinite(x))
+            return self._error(f"non-finite output after the step at t={current_time:g} s: {bad}")
+        self._write_outputs(y)
+        self._time = current_time + step_size
+        return True
+
+    def terminate(self):
+        self._phase = "terminated"
+
+    # -- state -------------------------------------------------------------------------------
+    def _get_fmu_state(self):
+        core = self._core.get_state() if self._core is not None else None
+        return copy.deepcopy(dict(vals=self._vals, core=core, time=self._time, phase=self._phase,
+                                  start=self._start_time, failed=self._failed))
+
+    def _set_fmu_state(self, state):
+        state = copy.deepcopy(state)
+        self._vals = list(state["vals"])
+        self._time, self._phase = float(state["time"]), state["phase"]
+        self._start_time, self._failed = float(state["start"]), state["failed"]
+        if state["core"] is not None:
+            spec = type(self).spec
+            self._core = spec.create(self._records())
+            self._core.set_state(state["core"])
+        else:
+            self._core = None
