@@ -194,6 +194,10 @@ class CascadeController(_Sampled):
         self.p_hat = 0.0
         self.v_hat = 0.0
         self.x_ext = None
+        self.holding = False
+        self.e_int = 0.0
+        self.ex_int = 0.0
+        self.v_prev = None
         self.meas_prev = None
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
 
@@ -232,7 +236,7 @@ class CascadeController(_Sampled):
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
-              "v_hat", "x_ext", "meas_prev")
+              "v_hat", "x_ext", "holding", "e_int", "ex_int", "v_prev", "meas_prev")
 
     def _eta(self, eta: float) -> float:
         Ts = self.Ts
@@ -259,41 +263,80 @@ class CascadeController(_Sampled):
         # Outer law on x = [x_v, v_v, a_v], a_v from the mechanical block and the pressure estimate.
         self.F_gas_model = F_gas
         dF_gas = -F_gas * v_v / m.x_gas
-        a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
+        if p.accel_estimate == 1 and self.v_prev is not None and not (x_v <= p.seat_band):
+            # Backward difference of the measured velocity (model-free, half a sample late).
+            a_hat = (v_v - self.v_prev) / Ts
+        else:
+            a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
+        self.v_prev = v_v
         j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / Ts
         self.a_ref_prev = a_v_ref
         lam = p.lambda_outer
         e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
-        s_o = lam * lam * e_x + 2.0 * lam * e_v + e_a
+        if x_v_ref <= 0.0 and v_v_ref == 0.0 and x_v > 0.0:
+            # Landing: the reference is back on the seat but the valve is not; approach the seat
+            # at the landing speed instead of creeping towards it exponentially.
+            e_x, e_v = 0.0, -p.landing_speed - v_v
+        kappa = p.integral_outer * lam ** 3 / 8.0
+        if not self.saturated and not self.holding:
+            self.ex_int += Ts * e_x
+        s_o = lam * lam * e_x + 2.0 * lam * e_v + e_a + kappa * self.ex_int
         a_m, b_m, c_m, d_m = m.T_H * m.T_M, m.T_H + m.T_M, m.c_m, m.d_m
-        Q = (a_m * (j_ref + lam * lam * e_v + 2.0 * lam * e_a + self._eta(p.eta_outer) * s_o)
+        Q = (a_m * (j_ref + lam * lam * e_v + 2.0 * lam * e_a + kappa * e_x + self._eta(p.eta_outer) * s_o)
              + c_m * v_v + b_m * a_hat + m.V_M * (F_gas + m.T_H * dF_gas)) / d_m
-        if x_v_ref <= 0.0 and v_v_ref == 0.0:
-            Q = -m.K_q * p.hold_opening           # dwell: hold the valve on its seat
+        # The feed-forward part alone (the same law along the reference, s = 0): the smooth
+        # part of the demand, whose derivatives the inner law may take.
+        F_ff = self._gas_force(x_v_ref)
+        Q_ff = (a_m * j_ref + b_m * a_v_ref + c_m * v_v_ref
+                + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
+        if x_v_ref <= 0.0 and v_v_ref == 0.0 and x_v <= p.seat_band:
+            # Dwell with the valve on its seat: hold it there with a small closing flow (the law
+            # itself would read the seat reaction as a missing acceleration and lift the valve).
+            Q = Q_ff = -m.K_q * p.hold_opening
             s_o = 0.0
+            self.ex_int = 0.0
+            self.holding = True
+        else:
+            self.holding = False
         self.s_outer = s_o
         self.Q_th_ref = Q
         # Inversion block: flow -> servo position -> piezo position.
         self.x_sk_ref = m.x_sk_null + Q / m.K_q
         x_ref = self.x_sk_ref / m.W
         self.x_p_ref = x_ref
-        return self.inner(x_ref, x_p, v_p)
+        return self.inner(x_ref, x_p, v_p, (m.x_sk_null + Q_ff / m.K_q) / m.W)
 
-    def inner(self, x_ref: float, x_p: float, v_p: float) -> float:
-        """Inner law: piezo position reference and measurement -> drive voltage V_in(k)."""
+    def _gas_force(self, x: float) -> float:
+        m = self.m
+        if not (self.gas_armed and self.p.gas_feedforward):
+            return 0.0
+        return m.F_gas_peak * math.exp(-max(x, 0.0) / m.x_gas)
+
+    def inner(self, x_ref: float, x_p: float, v_p: float, x_ff: float | None = None) -> float:
+        """Inner law: piezo position reference and measurement -> drive voltage V_in(k).
+
+        ``x_ff`` is the feed-forward part of the reference: its backward differences give the
+        reference velocity and acceleration (differencing the feedback part would amplify the
+        measurement content of the outer loop). Default: ``x_ref`` itself.
+        """
         m, p, Ts = self.m, self.p, self.Ts
+        x_ff = x_ref if x_ff is None else x_ff
         if self.x_p_ref_prev is None:
             v_ref = 0.0
         else:
-            v_ref = (x_ref - self.x_p_ref_prev) / Ts
+            v_ref = (x_ff - self.x_p_ref_prev) / Ts
         a_ref = p.inner_accel_ff * (v_ref - self.v_p_ref_prev) / Ts if self.x_p_ref_prev is not None else 0.0
-        self.x_p_ref_prev, self.v_p_ref_prev = x_ref, v_ref
+        self.x_p_ref_prev, self.v_p_ref_prev = x_ff, v_ref
         lam = p.lambda_inner
-        s_i = lam * (x_ref - x_p) + (v_ref - v_p)
+        kappa = p.integral_inner * lam * lam / 4.0
+        e = x_ref - x_p
+        if not self.saturated:
+            self.e_int += Ts * e
+        s_i = lam * e + (v_ref - v_p) + kappa * self.e_int
         gb_i = m.K_x * m.b_hyst / m.a_n
         GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
-        V = (lam * v_ref + a_ref - GAx + self._eta(p.eta_inner) * s_i) / gb_i
-        self._update_branch(x_ref)
+        V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(p.eta_inner) * s_i) / gb_i
+        self._update_branch(x_ff)
         if p.hysteresis_compensation:
             V -= (-1) ** self.q * m.a_hyst / m.b_hyst
         self.s_inner = s_i
