@@ -29,6 +29,8 @@ import math
 import uuid
 from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Sequence
+from pathlib import Path
+from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave
@@ -155,10 +157,34 @@ class CamlessSlave(Fmi2Slave):
         self._time = 0.0
         self._start_time = 0.0
         self._failed = None        # message of the error that stopped the instance
+        self._init_failed = None   # why the last initialization could not build the model
         self._init_dirty = True
-        # The variables are registered for pythonfmu's bookkeeping only (value references,
-        # names); all access goes through self._vals.
         self.vars.clear()
+        self._check_model_description(kwargs.get("resources"))
+
+    def _check_model_description(self, resources):
+        """Refuse to run when the code loaded in this process does not match the FMU's variables.
+
+        All pythonfmu FMUs of a process share one interpreter: a ``camless_fmu`` imported earlier
+        (another FMU, the host's own copy) is the one every FMU uses. If it is not the version the
+        FMU was built with, value references would silently point at other variables.
+        """
+        if not resources:
+            return
+        md = Path(resources).parent / "modelDescription.xml"
+        if not md.exists():
+            return
+        try:
+            root = ElementTree.parse(md).getroot()
+            names = [(int(v.get("valueReference")), v.get("name")) for v in root.iter("ScalarVariable")]
+        except Exception as e:  # noqa: BLE001
+            self._error(f"cannot read {md}: {e}")
+            return
+        mine = list(enumerate(v["name"] for v in self._vars))
+        if sorted(names) != mine:
+            self._error(f"{type(self).spec.model_name}: the camless_fmu code loaded in this process "
+                        f"({__version__}) does not match the variables of this FMU's modelDescription.xml; "
+                        "rebuild the FMU or load it in a process without another camless_fmu")
 
     # -- model description -------------------------------------------------------------------
     def to_xml(self, model_options: dict | None = None) -> Element:
@@ -325,10 +351,11 @@ class CamlessSlave(Fmi2Slave):
                 raise ParameterError(", ".join(f"input {n} = {x!r} at initialization" for n, x in bad))
             spec.initialize(self._core, inputs, self._start_time)
             self._write_outputs(spec.read(self._core))
-            self._failed = None
+            self._init_failed = None
         except Exception as e:  # noqa: BLE001 - reported through the FMI logger
             self._core = None
-            self._error(f"{self.modelName} '{self.instance_name}': {e}")
+            self._init_failed = f"{self.modelName} '{self.instance_name}': {e}"
+            self.log(self._init_failed, Fmi2Status.error, "logStatusError")
 
     def _write_outputs(self, y):
         v = self._vals
@@ -336,6 +363,8 @@ class CamlessSlave(Fmi2Slave):
             v[vr] = x
 
     def do_step(self, current_time, step_size):
+        if self._failed is None and self._init_failed is not None:
+            self._failed = self._init_failed
         if self._failed is not None:
             self.log(f"{self.modelName} '{self.instance_name}' refuses to step at t={current_time:g} s "
                      f"after an error ({self._failed}); call fmi2Reset", Fmi2Status.error, "logStatusError")
@@ -374,13 +403,14 @@ class CamlessSlave(Fmi2Slave):
     def _get_fmu_state(self):
         core = self._core.get_state() if self._core is not None else None
         return copy.deepcopy(dict(vals=self._vals, core=core, time=self._time, phase=self._phase,
-                                  start=self._start_time, failed=self._failed))
+                                  start=self._start_time, failed=self._failed, init_failed=self._init_failed))
 
     def _set_fmu_state(self, state):
         state = copy.deepcopy(state)
         self._vals = list(state["vals"])
         self._time, self._phase = float(state["time"]), state["phase"]
         self._start_time, self._failed = float(state["start"]), state["failed"]
+        self._init_failed = state["init_failed"]
         if state["core"] is not None:
             spec = type(self).spec
             self._core = spec.create(self._records())

@@ -1,0 +1,642 @@
+"""Fixed-step co-simulation master on fmpy's FMU2Slave: Jacobi and Gauss-Seidel.
+
+Algorithm, per communication step ``k`` (time ``t_k = t_0 + k h`` from an integer counter):
+
+* **Jacobi**: every input is set from the outputs at ``t_k``, then every FMU steps ``[t_k, t_k+h]``.
+  A signal crossing a connection is one step late.
+* **Gauss-Seidel**: the FMUs step one after the other in ``order``; each sets its inputs from
+  the newest outputs (``t_{k+1}`` for FMUs already stepped, ``t_k`` for the others).
+
+The Gauss-Seidel order is derived from the output dependencies the FMUs declare: an FMU whose
+output depends directly on an input (``ModelStructure/Outputs`` ``dependencies``) must come after
+the FMU feeding that input. Among FMUs without such a constraint the order of the system file
+is kept. A cycle of direct dependencies is an algebraic loop: it is reported with the FMUs and
+variables on it. The order can be given explicitly. Initialization propagates start values and
+initial outputs through the connections in the order of the ``InitialUnknowns`` dependencies.
+
+FMU status (FMI 2.0, 2.1.3): ``fmi2Warning`` is logged and the run goes on; ``fmi2Discard``,
+``fmi2Error`` and ``fmi2Fatal`` stop the run with a :class:`CoSimulationError` that names the
+FMU, the time, the status and the FMU's log messages, and carries the results computed so far.
+
+The stepping loop calls fmpy's ctypes functions directly on preallocated value-reference and
+value arrays.
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import logging
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Master", "FmuSlave", "PythonSlave", "Result", "CoSimulationError", "AlgebraicLoopError",
+           "MasterError", "STATUS"]
+
+log = logging.getLogger("camless_fmu.master")
+STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+class MasterError(ValueError):
+    """A system the master refuses before simulating (ports, units, order, steps)."""
+
+
+class AlgebraicLoopError(MasterError):
+    """A cycle of direct feedthrough between FMUs."""
+
+
+class CoSimulationError(RuntimeError):
+    """An FMU returned discard, error or fatal; ``result`` holds what was computed before."""
+
+    def __init__(self, message, component=None, time=None, status=None, messages=(), result=None):
+        super().__init__(message)
+        self.component, self.time, self.status = component, time, status
+        self.messages, self.result = list(messages), result
+
+
+@dataclass
+class Result:
+    """Recorded signals of a run. ``status``: 'complete', 'failed' or 'interrupted'."""
+
+    time: np.ndarray
+    signals: dict
+    units: dict
+    status: str = "complete"
+    message: str = ""
+    scheme: str = ""
+    step: float = 0.0
+    wall_time: float = 0.0
+    steps_done: int = 0
+    order: list = field(default_factory=list)
+
+    def __getitem__(self, name):
+        return self.time if name == "time" else self.signals[name]
+
+
+# -- slaves ---------------------------------------------------------------------------------------
+class _SlaveBase:
+    """What the master needs of a component (FMU or Python stand-in)."""
+
+    name: str
+    inputs: dict        # name -> unit
+    outputs: dict       # name -> unit
+    out_deps: dict      # output -> list of inputs it depends on while stepping (None: all)
+    init_deps: dict     # output -> list of inputs it depends on at initialization (None: all)
+
+    def messages(self):
+        return list(self._messages)
+
+
+class PythonSlave(_SlaveBase):
+    """A small component written in Python, for testing the master and for prototypes.
+
+    Subclasses set ``inputs``/``outputs`` (name -> unit), optionally ``out_deps``/``init_deps``
+    and ``start`` (initial values), and implement ``step(t, h, u) -> dict of outputs`` and
+    optionally ``outputs_now(u) -> dict`` for outputs that depend directly on inputs.
+    """
+
+    inputs: dict = {}
+    outputs: dict = {}
+    out_deps: dict = {}
+    init_deps: dict = {}
+    start: dict = {}
+    parameter_types: dict = {}
+
+    def __init__(self, name):
+        self.name = name
+        self._messages = collections.deque(maxlen=50)
+        self.u = {k: 0.0 for k in self.inputs}
+        self.y = {k: float(self.start.get(k, 0.0)) for k in self.outputs}
+        self.params = {}
+
+    # life cycle
+    def instantiate(self, start_time, stop_time, callbacks=None):
+        self.t = start_time
+
+    def set_parameters(self, values):
+        self.params.update(values)
+
+    def enter_init(self):
+        pass
+
+    def exit_init(self):
+        self.y.update(self.outputs_now(self.u))
+
+    def terminate(self):
+        pass
+
+    def free(self):
+        pass
+
+    # data
+    def bind(self, inputs, outputs):
+        self._bin, self._bout = list(inputs), list(outputs)
+
+    def set_inputs(self, values):
+        for k, v in zip(self._bin, values):
+            self.u[k] = v
+        self.y.update(self.outputs_now(self.u))
+
+    def get_outputs(self):
+        return [self.y[k] for k in self._bout]
+
+    def get_output_values(self, names):
+        return [self.y[k] for k in names]
+
+    def do_step(self, t, h):
+        try:
+            self.y.update(self.step(t, h, dict(self.u)))
+        except Exception as e:  # noqa: BLE001 - stand-in reports like an FMU
+            self._messages.append(("error", str(e)))
+            return 3
+        self.t = t + h
+        return 0
+
+    def outputs_now(self, u):
+        return {}
+
+    def step(self, t, h, u):
+        return {}
+
+    def get_state(self):
+        return (dict(self.u), dict(self.y), self.__dict__.get("state_extra"))
+
+    def set_state(self, s):
+        self.u, self.y = dict(s[0]), dict(s[1])
+
+
+class FmuSlave(_SlaveBase):
+    """An FMI 2.0 co-simulation FMU loaded and validated by fmpy."""
+
+    def __init__(self, name: str, fmu_path, unzip_dir=None):
+        from fmpy import extract, read_model_description
+
+        self.name = name
+        self.path = Path(fmu_path)
+        self.md = read_model_description(str(self.path), validate=True)
+        if self.md.coSimulation is None:
+            raise MasterError(f"{name}: {self.path.name} does not support co-simulation")
+        self.unzip_dir = extract(str(self.path), unzipdir=unzip_dir)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        unit = lambda v: v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""  # noqa: E731
+        self.inputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "input"}
+        self.outputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "output"}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+
+        def deps(unknowns):
+            d = {}
+            for u in unknowns:
+                d[u.variable.name] = None if u.dependencies is None else [
+                    x.name for x in u.dependencies if x.causality == "input"]
+            return d
+
+        self.out_deps = {k: None for k in self.outputs}
+        self.out_deps.update(deps(self.md.outputs))
+        self.init_deps = dict(self.out_deps)
+        self.init_deps.update({k: v for k, v in deps(self.md.initialUnknowns).items() if k in self.outputs})
+        self._messages = collections.deque(maxlen=50)
+        self.fmu = None
+        self.instantiated = False
+
+    def instantiate(self, start_time, stop_time, callbacks=None):
+        from fmpy.fmi2 import FMU2Slave
+
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        try:
+            self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        except Exception as e:  # noqa: BLE001
+            raise CoSimulationError(f"{self.name}: fmi2Instantiate of {self.path.name} failed ({e}); "
+                                    f"FMU messages: {self._fmt_messages()}", component=self.name,
+                                    time=start_time, messages=self.messages()) from None
+        self.instantiated = True
+        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        f = self.fmu._functions
+        self._raw_set, self._raw_get = f["fmi2SetReal"], f["fmi2GetReal"]
+        self._raw_step = f["fmi2DoStep"]
+
+    def _fmt_messages(self):
+        return "; ".join(m for _, m in self._messages) or "none"
+
+    def set_parameters(self, values):
+        for k, v in values.items():
+            var = self.vars.get(k)
+            if var is None:
+                raise MasterError(f"{self.name}: no variable {k!r} in {self.path.name}")
+            vr = [var.valueReference]
+            if var.type == "Real":
+                self.fmu.setReal(vr, [float(v)])
+            elif var.type in ("Integer", "Enumeration"):
+                self.fmu.setInteger(vr, [int(v)])
+            elif var.type == "Boolean":
+                self.fmu.setBoolean(vr, [bool(v)])
+            else:
+                raise MasterError(f"{self.name}: parameter {k} of type {var.type} is not supported")
+
+    def enter_init(self):
+        self.fmu.enterInitializationMode()
+
+    def exit_init(self):
+        self.fmu.exitInitializationMode()
+
+    def terminate(self):
+        self.fmu.terminate()
+
+    def free(self):
+        if self.fmu is not None and self.instantiated:
+            self.fmu.freeInstance()
+            self.instantiated = False
+
+    def bind(self, inputs, outputs):
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+
+        for n in list(inputs) + list(outputs):
+            if self.types[n] != "Real":
+                raise MasterError(f"{self.name}.{n} is of type {self.types[n]}; connections carry Real only")
+        self._bin_vr = (fmi2ValueReference * len(inputs))(*[self.vars[n].valueReference for n in inputs])
+        self._bin_val = (fmi2Real * len(inputs))()
+        self._nin = len(inputs)
+        self._bout_vr = (fmi2ValueReference * len(outputs))(*[self.vars[n].valueReference for n in outputs])
+        self._bout_val = (fmi2Real * len(outputs))()
+        self._nout = len(outputs)
+
+    def set_inputs(self, values):
+        if self._nin == 0:
+            return 0
+        self._bin_val[:] = values
+        s = self._raw_set(self.fmu.component, self._bin_vr, self._nin, self._bin_val)
+        if s > 1:
+            raise CoSimulationError(f"{self.name}: fmi2SetReal returned {STATUS[s]}; FMU messages: "
+                                    f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
+                                    messages=self.messages())
+        return s
+
+    def get_outputs(self):
+        if self._nout == 0:
+            return []
+        s = self._raw_get(self.fmu.component, self._bout_vr, self._nout, self._bout_val)
+        if s > 1:
+            raise CoSimulationError(f"{self.name}: fmi2GetReal returned {STATUS[s]}; FMU messages: "
+                                    f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
+                                    messages=self.messages())
+        return self._bout_val[:]
+
+    def get_output_values(self, names):
+        vrs = [self.vars[n].valueReference for n in names]
+        real = [n for n in names if self.types[n] == "Real"]
+        if len(real) == len(names):
+            return self.fmu.getReal(vrs)
+        return [float(self.fmu.getReal([self.vars[n].valueReference])[0]) if self.types[n] == "Real"
+                else float(self.fmu.getInteger([self.vars[n].valueReference])[0]) for n in names]
+
+    def do_step(self, t, h):
+        return self._raw_step(self.fmu.component, t, h, 1)
+
+    def get_state(self):
+        return self.fmu.getFMUstate()
+
+    def set_state(self, s):
+        self.fmu.setFMUstate(s)
+
+
+# -- the master -----------------------------------------------------------------------------------
+class Master:
+    """Fixed-step master over slaves and connections ``(src, output, dst, input)``."""
+
+    SCHEMES = ("jacobi", "gauss-seidel")
+
+    def __init__(self, slaves, connections, step: float = 20e-6, scheme: str = "gauss-seidel",
+                 order=None, parameters=None):
+        self.slaves = list(slaves)
+        self.by_name = {s.name: s for s in self.slaves}
+        if len(self.by_name) != len(self.slaves):
+            raise MasterError("duplicate component names")
+        if scheme not in self.SCHEMES:
+            raise MasterError(f"scheme {scheme!r} is not one of {', '.join(self.SCHEMES)}")
+        if not (step > 0.0 and np.isfinite(step)):
+            raise MasterError(f"communication step {step!r} s must be positive and finite")
+        self.step, self.scheme = float(step), scheme
+        self.connections = [tuple(c) for c in connections]
+        self.parameters = parameters or {}
+        self._check_connections()
+        self.order = self._gauss_seidel_order(order)
+        self.init_order = self._topological("init")
+        self._callbacks = None
+
+    # -- checks and graphs -------------------------------------------------------------------
+    def _check_connections(self):
+        fed = {}
+        for src, out, dst, inp in self.connections:
+            for n in (src, dst):
+                if n not in self.by_name:
+                    raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: no component {n!r}")
+            s, d = self.by_name[src], self.by_name[dst]
+            if out not in s.outputs:
+                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {src} has no output {out!r}")
+            if inp not in d.inputs:
+                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {dst} has no input {inp!r}")
+            if s.outputs[out] != d.inputs[inp]:
+                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: unit mismatch "
+                                  f"({s.outputs[out] or 'no unit'} -> {d.inputs[inp] or 'no unit'})")
+            if (dst, inp) in fed:
+                raise MasterError(f"input {dst}.{inp} is fed twice")
+            fed[(dst, inp)] = (src, out)
+        self.feeds = fed
+
+    def _edges(self, kind):
+        """Component-level direct-dependency edges src -> dst with one variable path each."""
+        edges = collections.defaultdict(list)
+        for src, out, dst, inp in self.connections:
+            d = self.by_name[dst]
+            deps = d.out_deps if kind == "step" else d.init_deps
+            for o, di in deps.items():
+                if di is None or inp in di:
+                    edges[(src, dst)].append(f"{src}.{out} -> {dst}.{inp} -> {dst}.{o}")
+                    break
+        return edges
+
+    def _variable_loop(self, kind):
+        """A cycle of direct dependencies between variables, as a list of 'comp.var', or None."""
+        succ = collections.defaultdict(list)
+        for src, out, dst, inp in self.connections:
+            succ[(src, out)].append((dst, inp))
+        for sl in self.slaves:
+            deps = sl.out_deps if kind == "step" else sl.init_deps
+            for o, di in deps.items():
+                for i in (sl.inputs if di is None else di):
+                    succ[(sl.name, i)].append((sl.name, o))
+        colour, stack = {}, []
+
+        def visit(n):
+            colour[n] = 1
+            stack.append(n)
+            for m in succ[n]:
+                if colour.get(m) == 1:
+                    return stack[stack.index(m):] + [m]
+                if colour.get(m) is None:
+                    found = visit(m)
+                    if found:
+                        return found
+            stack.pop()
+            colour[n] = 2
+            return None
+
+        for n in list(succ):
+            if colour.get(n) is None:
+                found = visit(n)
+                if found:
+                    return [f"{c}.{v}" for c, v in found]
+        return None
+
+    def _topological(self, kind, explicit=None):
+        """Component order respecting direct dependencies; an algebraic loop is an error.
+
+        A cycle between components that is not a cycle between variables (A.y1 -> B.u -> B.y2
+        -> A.v with A.y1 not depending on A.v) is not a loop: the order then follows the system
+        file there, and initialization repeats its propagation until the values settle.
+        """
+        loop = self._variable_loop(kind)
+        if loop:
+            raise AlgebraicLoopError(
+                f"algebraic loop ({'stepping' if kind == 'step' else 'initialization'}) through "
+                f"{', '.join(sorted({v.split('.')[0] for v in loop}))}: " + " -> ".join(loop))
+        edges = self._edges(kind)
+        names = [s.name for s in self.slaves]
+        succ = collections.defaultdict(set)
+        indeg = {n: 0 for n in names}
+        for a, b in edges:
+            if a != b and b not in succ[a]:
+                succ[a].add(b)
+                indeg[b] += 1
+        out, left = [], list(names)
+        while left:
+            ready = [n for n in left if indeg[n] == 0] or [left[0]]
+            n = ready[0]
+            left.remove(n)
+            out.append(n)
+            for m in succ[n]:
+                indeg[m] -= 1
+        return out
+
+    def _gauss_seidel_order(self, explicit):
+        derived = self._topological("step")
+        if explicit is None:
+            return derived
+        explicit = list(explicit)
+        if sorted(explicit) != sorted(self.by_name):
+            raise MasterError(f"order {explicit} must name every component once: {sorted(self.by_name)}")
+        pos = {n: i for i, n in enumerate(explicit)}
+        for (a, b), why in self._edges("step").items():
+            if pos[a] > pos[b]:
+                log.warning("order %s steps %s before %s although %s", explicit, b, a, why[0])
+        return explicit
+
+    # -- logging -----------------------------------------------------------------------------
+    def _make_callbacks(self):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        def logger(env, instance, status, category, message):
+            name = instance.decode("utf-8", "replace") if instance else "?"
+            text = message.decode("utf-8", "replace") if message else ""
+            s = self.by_name.get(name)
+            label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+            if s is not None:
+                s._messages.append((label, text))
+            if status >= 1:
+                log.warning("[%s] %s: %s", label, name, text)
+            else:
+                log.debug("[%s] %s: %s", label, name, text)
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
+            pass
+        self._callbacks = cb
+        return cb
+
+    # -- run ---------------------------------------------------------------------------------
+    def _bind(self, record):
+        """Bind connected inputs and the outputs needed (connections and recording)."""
+        self._in = {s.name: [] for s in self.slaves}
+        self._src = {s.name: [] for s in self.slaves}
+        needed = {s.name: [] for s in self.slaves}
+        for (dst, inp), (src, out) in self.feeds.items():
+            if out not in needed[src]:
+                needed[src].append(out)
+        for comp, var in record:
+            s = self.by_name[comp]
+            if var in s.outputs and var not in needed[comp] and getattr(s, "types", {}).get(var, "Real") == "Real":
+                needed[comp].append(var)
+        for s in self.slaves:
+            ins = sorted((inp for (dst, inp) in self.feeds if dst == s.name), key=list(s.inputs).index)
+            self._in[s.name] = ins
+            s.bind(ins, needed[s.name])
+        self._needed = needed
+        self._out_index = {(n, v): i for n, vs in needed.items() for i, v in enumerate(vs)}
+        for s in self.slaves:
+            self._src[s.name] = [(self.feeds[(s.name, inp)][0], self._out_index[self.feeds[(s.name, inp)]])
+                                 for inp in self._in[s.name]]
+
+    def _inputs_for(self, name, buf):
+        return [buf[src][i] for src, i in self._src[name]]
+
+    def _fail(self, s, t, status, result):
+        msgs = s.messages()
+        text = "; ".join(m for _, m in msgs[-5:]) or "no message"
+        raise CoSimulationError(f"{s.name} returned {STATUS[status]} in fmi2DoStep at t = {t:.9g} s: {text}",
+                                component=s.name, time=t, status=STATUS[status], messages=msgs, result=result)
+
+    def run(self, stop_time: float, start_time: float = 0.0, record=None, record_every: int = 1,
+            progress: bool = False) -> Result:
+        """Simulate from ``start_time`` to ``stop_time``; ``record`` is a list of 'component.variable'."""
+        h = self.step
+        n = int(round((stop_time - start_time) / h))
+        if n < 1 or abs(n * h - (stop_time - start_time)) > 1e-6 * h:
+            raise MasterError(f"stop time {stop_time} s is not a whole number of {h} s steps after "
+                              f"{start_time} s")
+        record = [tuple(r.split(".", 1)) if isinstance(r, str) else tuple(r) for r in (record or [])]
+        for comp, var in record:
+            if comp not in self.by_name or (var not in self.by_name[comp].outputs
+                                             and var not in self.by_name[comp].inputs):
+                raise MasterError(f"cannot record {comp}.{var}: no such output or input")
+        record_every = max(int(record_every), 1)
+        self._bind(record)
+        n_rec = n // record_every + 1
+        data = np.full((n_rec, len(record)), np.nan)
+        times = start_time + np.arange(n_rec) * h * record_every
+        names = [f"{c}.{v}" for c, v in record]
+        units = {f"{c}.{v}": (self.by_name[c].outputs.get(v) if v in self.by_name[c].outputs
+                              else self.by_name[c].inputs[v]) for c, v in record}
+        rec_plan = []
+        for c, v in record:
+            if (c, v) in self._out_index:
+                rec_plan.append(("buf", c, self._out_index[(c, v)]))
+            elif v in self.by_name[c].inputs and (c, v) in self.feeds:
+                src = self.feeds[(c, v)]
+                rec_plan.append(("buf", src[0], self._out_index[src]))
+            else:
+                rec_plan.append(("get", c, v))
+        result = Result(times, {}, units, scheme=self.scheme, step=h, order=list(self.order))
+
+        def finish(rows, status, message=""):
+            result.time = times[:rows]
+            result.signals = {nm: data[:rows, j].copy() for j, nm in enumerate(names)}
+            result.status, result.message = status, message
+            result.steps_done = steps_done
+            result.wall_time = _time.perf_counter() - wall
+            return result
+
+        cb = self._make_callbacks()
+        wall = _time.perf_counter()
+        steps_done = 0
+        rows = 0
+        buf = {}
+        started = []
+        failed = None
+        try:
+            for s in self.slaves:
+                s.instantiate(start_time, stop_time, callbacks=cb)
+                started.append(s)
+                if s.name in self.parameters:
+                    s.set_parameters(self.parameters[s.name])
+                s.enter_init()
+            # Initialization: propagate initial outputs through the connections.
+            for name in self.init_order:
+                buf[name] = list(self.by_name[name].get_outputs())
+            for _ in range(len(self.slaves) + 1):
+                changed = False
+                for name in self.init_order:
+                    s = self.by_name[name]
+                    if self._in[name]:
+                        s.set_inputs(self._inputs_for(name, buf))
+                    new = list(s.get_outputs())
+                    changed = changed or new != buf[name]
+                    buf[name] = new
+                if not changed:
+                    break
+            for name in self.init_order:
+                s = self.by_name[name]
+                s.exit_init()
+                buf[name] = list(s.get_outputs())
+
+            def record_row(j):
+                for col, (kind, c, x) in enumerate(rec_plan):
+                    data[j, col] = buf[c][x] if kind == "buf" else self.by_name[c].get_output_values([x])[0]
+
+            record_row(0)
+            rows = 1
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=n, unit="step", delay=1.0, mininterval=0.5, leave=False)
+            order = [self.by_name[x] for x in self.order]
+            slaves = self.slaves
+            jacobi = self.scheme == "jacobi"
+            srcs = {s.name: self._src[s.name] for s in slaves}
+            has_in = {s.name: bool(self._in[s.name]) for s in slaves}
+            for k in range(n):
+                t = start_time + k * h
+                if jacobi:
+                    new_in = {s.name: [buf[a][i] for a, i in srcs[s.name]] for s in slaves if has_in[s.name]}
+                    for s in slaves:
+                        if has_in[s.name]:
+                            s.set_inputs(new_in[s.name])
+                        st = s.do_step(t, h)
+                        if st:
+                            if st > 1:
+                                failed = s
+                                self._fail(s, t, st, finish(rows, "failed"))
+                            log.warning("%s: warning in fmi2DoStep at t = %.9g s: %s", s.name, t, s.messages()[-1:])
+                    for s in slaves:
+                        buf[s.name] = s.get_outputs()
+                else:
+                    for s in order:
+                        if has_in[s.name]:
+                            s.set_inputs([buf[a][i] for a, i in srcs[s.name]])
+                        st = s.do_step(t, h)
+                        if st:
+                            if st > 1:
+                                failed = s
+                                self._fail(s, t, st, finish(rows, "failed"))
+                            log.warning("%s: warning in fmi2DoStep at t = %.9g s: %s", s.name, t, s.messages()[-1:])
+                        buf[s.name] = s.get_outputs()
+                steps_done = k + 1
+                if steps_done % record_every == 0:
+                    record_row(rows)
+                    rows += 1
+                if bar is not None:
+                    bar.update(1)
+            if bar is not None:
+                bar.close()
+            return finish(rows, "complete")
+        except KeyboardInterrupt:
+            return finish(rows, "interrupted", f"interrupted after {steps_done} of {n} steps")
+        except CoSimulationError as e:
+            if e.result is None:
+                e.result = finish(rows, "failed", str(e))
+            else:
+                e.result.message = str(e)
+            raise
+        finally:
+            for s in started:
+                try:
+                    if s is not failed:
+                        s.terminate()
+                except Exception:  # noqa: BLE001 - terminating after a failure must not mask it
+                    pass
+                try:
+                    s.free()
+                except Exception:  # noqa: BLE001
+                    pass
