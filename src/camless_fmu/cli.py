@@ -1,0 +1,207 @@
+"""Command line: ``camless-fmu <command>``; each command is a thin layer over a library function."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+DEFAULT_SCENARIO = "exhaust-8000rpm"
+
+
+def _value(text: str):
+    low = text.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
+
+
+def cmd_build(a):
+    from .runner import ensure_fmus
+
+    built = ensure_fmus(a.dest, rebuild=True)
+    for n in built:
+        print(Path(a.dest) / f"{n}.fmu")
+    return 0
+
+
+def cmd_run(a):
+    from .runner import run_scenario
+    from .scenario import find_scenario, load_scenario
+
+    sc = load_scenario(find_scenario(a.scenario))
+    if a.scheme:
+        sc.scheme = a.scheme
+    if a.step:
+        sc.step = a.step
+    if a.cycles:
+        sc.cycles, sc.stop_time = a.cycles, None
+    overrides = {}
+    for item in a.set or []:
+        if "=" not in item or "." not in item.split("=", 1)[0]:
+            raise ValueError(f"--set {item!r}: expected component.parameter=value")
+        k, v = item.split("=", 1)
+        overrides[k] = _value(v)
+    out = run_scenario(sc, out_dir=a.out, fmu_dir=a.fmus, progress=not a.no_progress, overrides=overrides)
+    m = out.metrics
+    print(f"scenario   {sc.name} ({out.result.status}, {out.result.steps_done} steps of {sc.step * 1e6:g} us, "
+          f"{sc.scheme}, {out.result.wall_time:.2f} s wall)")
+    if "max_position_error" in m:
+        print(f"position   max error {m['max_position_error'] * 1e6:.1f} um = "
+              f"{100 * m['max_position_error_rel']:.2f} % of the lift; seating velocity {m['seating_velocity']:.3f} m/s")
+    if "V_in_max" in m:
+        print(f"drive      V_in {m['V_in_min']:.1f} .. {m['V_in_max']:.1f} V; force at the piezo up to "
+              f"{m.get('F_load_peak', float('nan')):.1f} N with {m.get('F_gas_peak', float('nan')):.0f} N gas force")
+    print(f"results    {out.folder}")
+    if (out.folder / "overview.png").exists():
+        print(f"plot       {out.folder / 'overview.png'}")
+    return 0 if out.result.status == "complete" else 130
+
+
+def cmd_validate(a):
+    from fmpy.validation import validate_fmu
+
+    from .scenario import load_scenario
+    from .system import read_ssp, validate_system
+    from .runner import system_for
+
+    bad = 0
+    for p in a.paths:
+        path = Path(p)
+        try:
+            if path.suffix == ".fmu":
+                problems = validate_fmu(str(path))
+                if problems:
+                    bad += 1
+                    print(f"{path}: {len(problems)} problem(s)")
+                    for pr in problems:
+                        print(f"  {pr}")
+                else:
+                    print(f"{path}: no problems found")
+            elif path.suffix == ".ssp":
+                validate_system(read_ssp(path))
+                print(f"{path}: valid system")
+            elif path.suffix == ".toml":
+                validate_system(system_for(load_scenario(path), a.fmus))
+                print(f"{path}: valid scenario")
+            else:
+                raise ValueError(f"{path}: expected an .fmu, .ssp or .toml file")
+        except Exception as e:  # noqa: BLE001 - one line per bad file, then a non-zero exit
+            bad += 1
+            print(f"{path}: {e}")
+    return 1 if bad else 0
+
+
+def cmd_list(a):
+    if a.what == "scenarios":
+        from .scenario import list_scenarios, load_scenario
+
+        for p in list_scenarios():
+            try:
+                sc = load_scenario(p)
+                print(f"{p.stem:28s} {sc.description}")
+            except Exception as e:  # noqa: BLE001
+                print(f"{p.stem:28s} INVALID: {e}")
+        return 0
+    from .system import fmu_ports
+
+    if not a.fmu:
+        raise ValueError("list ports needs an FMU path")
+    ports = fmu_ports(a.fmu)
+    md = ports["md"]
+    print(f"{md.modelName}: {md.description}")
+    for v in md.modelVariables:
+        if v.causality in ("input", "output", "parameter"):
+            unit = v.unit or ""
+            print(f"  {v.causality:9s} {v.name:24s} [{unit}] {v.description or ''}")
+    return 0
+
+
+def cmd_plot(a):
+    from .plots import plot_result
+    from .runner import read_result
+    from .scenario import PLOTS
+
+    res, meta = read_result(a.result)
+    paths = plot_result(a.result, res, PLOTS, title=meta.get("scenario", {}).get("name", ""))
+    for p in paths:
+        print(p)
+    return 0
+
+
+def cmd_export_ssp(a):
+    from .runner import system_for
+    from .scenario import find_scenario, load_scenario
+    from .system import write_ssp
+
+    sc = load_scenario(find_scenario(a.scenario))
+    system = system_for(sc, a.fmus)
+    out = write_ssp(system, a.output or f"{sc.name}.ssp")
+    print(out)
+    return 0
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="camless-fmu", description="FMI co-simulation of a piezo-hydraulic camless valve actuator")
+    p.add_argument("-v", "--verbose", action="store_true", help="log FMU messages and master decisions")
+    sub = p.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="build the six FMUs")
+    b.add_argument("--dest", default="fmus")
+    b.set_defaults(func=cmd_build)
+    r = sub.add_parser("run", help="run a scenario (default: exhaust valve at 8000 rpm)")
+    r.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
+    r.add_argument("--out", default="results", help="folder for the result folders")
+    r.add_argument("--fmus", default="fmus", help="folder of the FMUs (built when missing or stale)")
+    r.add_argument("--scheme", choices=["jacobi", "gauss-seidel"])
+    r.add_argument("--step", type=float, help="communication step [s]")
+    r.add_argument("--cycles", type=float, help="engine cycles to simulate")
+    r.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
+    r.add_argument("--no-progress", action="store_true")
+    r.set_defaults(func=cmd_run)
+    v = sub.add_parser("validate", help="validate FMUs (fmpy), systems (.ssp) and scenarios (.toml)")
+    v.add_argument("paths", nargs="+")
+    v.add_argument("--fmus", default="fmus")
+    v.set_defaults(func=cmd_validate)
+    ls = sub.add_parser("list", help="list scenarios, or the ports of an FMU")
+    ls.add_argument("what", choices=["scenarios", "ports"])
+    ls.add_argument("fmu", nargs="?")
+    ls.set_defaults(func=cmd_list)
+    pl = sub.add_parser("plot", help="(re)draw the plots of a result folder")
+    pl.add_argument("result")
+    pl.set_defaults(func=cmd_plot)
+    e = sub.add_parser("export-ssp", help="write the system of a scenario as an .ssp")
+    e.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
+    e.add_argument("-o", "--output")
+    e.add_argument("--fmus", default="fmus")
+    e.set_defaults(func=cmd_export_ssp)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001 - the CLI turns every error into a message and exit 1
+        folder = getattr(e, "folder", None)
+        print(f"camless-fmu {args.command}: error: {e}", file=sys.stderr)
+        if folder:
+            print(f"partial results kept in {folder} (marked INCOMPLETE)", file=sys.stderr)
+        if args.verbose:
+            raise
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
