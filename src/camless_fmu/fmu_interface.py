@@ -126,7 +126,7 @@ def _fmt(x) -> str:
         return "true" if x else "false"
     if isinstance(x, int):
         return str(x)
-    return f"{float(x):.17g}"
+    return repr(float(x))
 
 
 class CamlessSlave(Fmi2Slave):

@@ -1,0 +1,99 @@
+"""Shared fixtures: the FMUs are built once per test session into a temporary folder."""
+
+import numpy as np
+import pytest
+
+from camless_fmu.runner import ensure_fmus
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("fmus")
+    ensure_fmus(d)
+    return d
+
+
+@pytest.fixture(scope="session")
+def fmu(fmu_dir):
+    return lambda name: str(fmu_dir / f"{name}.fmu")
+
+
+class FmuRunner:
+    """Minimal fmpy driver for component tests: set inputs, step, read outputs."""
+
+    def __init__(self, path, params=None, name="inst", start=0.0):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.dir = extract(path)
+        self.messages = []
+
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy import calloc, free
+
+        def logger(env, inst, status, cat, msg):
+            self.messages.append((status, msg.decode()))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._cb = cb
+        self.f = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                           modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.f.instantiate(callbacks=cb, loggingOn=True)
+        self.f.setupExperiment(startTime=start)
+        self.t = start
+        self.set(**(params or {}))
+        self.f.enterInitializationMode()
+
+    def set(self, **values):
+        for k, v in values.items():
+            t = self.types[k]
+            if t == "Real":
+                self.f.setReal([self.vr[k]], [float(v)])
+            elif t == "Integer":
+                self.f.setInteger([self.vr[k]], [int(v)])
+            else:
+                self.f.setBoolean([self.vr[k]], [bool(v)])
+
+    def get(self, *names):
+        out = []
+        for n in names:
+            if self.types[n] == "Integer":
+                out.append(float(self.f.getInteger([self.vr[n]])[0]))
+            else:
+                out.append(self.f.getReal([self.vr[n]])[0])
+        return out if len(out) > 1 else out[0]
+
+    def init_done(self):
+        self.f.exitInitializationMode()
+
+    def step(self, h):
+        self.f.doStep(self.t, h)
+        self.t += h
+
+    def close(self):
+        try:
+            self.f.terminate()
+        except Exception:
+            pass
+        self.f.freeInstance()
+
+
+@pytest.fixture
+def runner():
+    made = []
+
+    def make(path, params=None, **kw):
+        r = FmuRunner(path, params, **kw)
+        made.append(r)
+        return r
+
+    yield make
+    for r in made:
+        r.close()
