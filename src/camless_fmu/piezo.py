@@ -153,9 +153,9 @@ class PiezoElectrical:
         if V_a == V_h or V_a == -V_h:
             # On a boundary the vector field is continuous: go where it points.
             dVa = ((V_in - V_a - V_z) / self.p.R_0 - V_a / self.p.R_a_high) / self.p.C_a
-            if V_a > 0 and dVa > 0:
+            if V_a == V_h and dVa > 0:
                 return 1
-            if V_a < 0 and dVa < 0:
+            if V_a == -V_h and dVa < 0:
                 return -1
         return 0
 
