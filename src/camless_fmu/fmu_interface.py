@@ -143,7 +143,9 @@ class CamlessSlave(Fmi2Slave):
         self.modelName = spec.model_name
         self.description = spec.description
         self._vars = spec.variables()
-        self._vals = [v["start"] for v in self._vars]
+        # outputs have no start value in the model description; before the first
+        # initialization they read 0
+        self._vals = [0.0 if v["start"] is None else v["start"] for v in self._vars]
         self._kind = [v["kind"] for v in self._vars]
         self._param_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "parameter"]
         self._in_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "input"]
@@ -275,17 +277,34 @@ class CamlessSlave(Fmi2Slave):
         if self._phase == "init" and self._init_dirty:
             self._initialize_core()
         v = self._vals
-        return [float(v[i]) for i in vrs]
+        try:
+            return [float(v[i]) for i in vrs]
+        except (IndexError, TypeError, ValueError):
+            return self._bad_get(vrs, float("nan"))
 
     def get_integer(self, vrs):
         if self._phase == "init" and self._init_dirty:
             self._initialize_core()
         v = self._vals
-        return [int(v[i]) for i in vrs]
+        try:
+            return [int(v[i]) for i in vrs]
+        except (IndexError, TypeError, ValueError):
+            return self._bad_get(vrs, 0)
 
     def get_boolean(self, vrs):
         v = self._vals
-        return [bool(v[i]) for i in vrs]
+        try:
+            return [bool(v[i]) for i in vrs]
+        except (IndexError, TypeError):
+            return self._bad_get(vrs, False)
+
+    def _bad_get(self, vrs, fill):
+        # an exception here would be fmi2Fatal and destroy the instance: log and fill instead
+        n = len(self._vals)
+        bad = [vr for vr in vrs if not 0 <= vr < n]
+        self.log(f"{self.modelName}: value reference(s) {bad or list(vrs)} are not readable",
+                 Fmi2Status.error, "logStatusError")
+        return [fill if not 0 <= vr < n else self._vals[vr] for vr in vrs]
 
     def get_string(self, vrs):
         raise TypeError(f"{self.modelName} has no String variables (value references {list(vrs)})")
@@ -336,7 +355,12 @@ class CamlessSlave(Fmi2Slave):
                 var = self._vars[vr]
                 if var["prefix"] == prefix:
                     kw[var["field"]] = self._vals[vr]
-            records[prefix] = rec(**kw)
+            try:
+                records[prefix] = rec(**kw)
+            except ParameterError as e:
+                # name the FMU variable, not the Python record
+                raise ParameterError(str(e).replace(f"{rec.__name__}.", f"parameter {prefix}")
+                                     .replace(f"{rec.__name__}:", f"parameters{' of ' + prefix[:-1] if prefix else ''}:")) from None
         return records
 
     def _initialize_core(self):
@@ -354,8 +378,10 @@ class CamlessSlave(Fmi2Slave):
             self._init_failed = None
         except Exception as e:  # noqa: BLE001 - reported through the FMI logger
             self._core = None
-            self._init_failed = f"{self.modelName} '{self.instance_name}': {e}"
-            self.log(self._init_failed, Fmi2Status.error, "logStatusError")
+            msg = f"{self.modelName} '{self.instance_name}': {e}"
+            if msg != self._init_failed:
+                self.log(msg, Fmi2Status.error, "logStatusError")
+            self._init_failed = msg
 
     def _write_outputs(self, y):
         v = self._vals

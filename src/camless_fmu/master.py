@@ -200,6 +200,7 @@ class FmuSlave(_SlaveBase):
         self._messages = collections.deque(maxlen=50)
         self.fmu = None
         self.instantiated = False
+        self.dead = False
 
     def instantiate(self, start_time, stop_time, callbacks=None):
         from fmpy.fmi2 import FMU2Slave
@@ -243,7 +244,8 @@ class FmuSlave(_SlaveBase):
         self.fmu.exitInitializationMode()
 
     def terminate(self):
-        self.fmu.terminate()
+        if not self.dead:
+            self.fmu.terminate()
 
     def free(self):
         if self.fmu is not None and self.instantiated:
@@ -263,11 +265,16 @@ class FmuSlave(_SlaveBase):
         self._bout_val = (fmi2Real * len(outputs))()
         self._nout = len(outputs)
 
+    def _status(self, s):
+        if s >= 4:
+            self.dead = True      # after fmi2Fatal only fmi2FreeInstance may be called
+        return s
+
     def set_inputs(self, values):
         if self._nin == 0:
             return 0
         self._bin_val[:] = values
-        s = self._raw_set(self.fmu.component, self._bin_vr, self._nin, self._bin_val)
+        s = self._status(self._raw_set(self.fmu.component, self._bin_vr, self._nin, self._bin_val))
         if s > 1:
             raise CoSimulationError(f"{self.name}: fmi2SetReal returned {STATUS[s]}; FMU messages: "
                                     f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
@@ -277,7 +284,7 @@ class FmuSlave(_SlaveBase):
     def get_outputs(self):
         if self._nout == 0:
             return []
-        s = self._raw_get(self.fmu.component, self._bout_vr, self._nout, self._bout_val)
+        s = self._status(self._raw_get(self.fmu.component, self._bout_vr, self._nout, self._bout_val))
         if s > 1:
             raise CoSimulationError(f"{self.name}: fmi2GetReal returned {STATUS[s]}; FMU messages: "
                                     f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
@@ -293,7 +300,7 @@ class FmuSlave(_SlaveBase):
                 else float(self.fmu.getInteger([self.vars[n].valueReference])[0]) for n in names]
 
     def do_step(self, t, h):
-        return self._raw_step(self.fmu.component, t, h, 1)
+        return self._status(self._raw_step(self.fmu.component, t, h, 1))
 
     def get_state(self):
         return self.fmu.getFMUstate()
@@ -493,7 +500,7 @@ class Master:
 
     def _fail(self, s, t, status, result):
         msgs = s.messages()
-        text = "; ".join(m for _, m in msgs[-5:]) or "no message"
+        text = "; ".join(dict.fromkeys(m for _, m in msgs[-5:])) or "no message"
         raise CoSimulationError(f"{s.name} returned {STATUS[status]} in fmi2DoStep at t = {t:.9g} s: {text}",
                                 component=s.name, time=t, status=STATUS[status], messages=msgs, result=result)
 

@@ -1,0 +1,266 @@
+"""The real FMUs in the master: monolithic agreement, SSP round trip, swapping, scenarios, CLI."""
+
+import json
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from camless_fmu.cli import main as cli
+from camless_fmu.master import CoSimulationError, FmuSlave, Master
+from camless_fmu.monolithic import ActuatorConfig, simulate_monolithic
+from camless_fmu.runner import run_scenario
+from camless_fmu.scenario import ScenarioError, load_scenario, scenario_from_dict
+from camless_fmu.system import SystemError_, default_system, read_ssp, validate_system, write_ssp
+
+ROOT = Path(__file__).resolve().parents[1]
+LIFT = 8e-3
+
+
+def run_system(system, scheme="gauss-seidel", step=20e-6, stop=0.015, record=("hydraulic.x_v", "lift.x_v_ref")):
+    slaves = [FmuSlave(c.name, c.source) for c in system.components]
+    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
+    params = {c.name: c.parameters for c in system.components if c.parameters}
+    return Master(slaves, conns, step=step, scheme=scheme, parameters=params).run(stop, record=list(record))
+
+
+def test_cosimulation_reproduces_the_monolithic_loop(fmu_dir):
+    r = run_system(default_system(fmu_dir))
+    mono = simulate_monolithic(ActuatorConfig())
+    assert r.status == "complete"
+    np.testing.assert_allclose(r["hydraulic.x_v"], mono["x_v"], rtol=0, atol=1e-9 * LIFT)
+    np.testing.assert_allclose(r["lift.x_v_ref"], mono["x_v_ref"], rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir):
+    ref = simulate_monolithic(ActuatorConfig(), step=1e-6)
+    errs = {}
+    for h in (20e-6, 10e-6, 5e-6):
+        r = run_system(default_system(fmu_dir), step=h)
+        k = int(round(20e-6 / h))
+        errs[h] = np.abs(r["hydraulic.x_v"][::k] - ref["x_v"]).max() / LIFT
+    # measured: 0.56 %, 0.63 %, 0.53 % of the lift (docs/results.md); the 2 us exchange gives 0.12 %
+    assert max(errs.values()) < 0.0075
+
+
+def _fmpy_parameter_set(system):
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    ps = ParameterSet(name="scenario")
+    for c in system.components:
+        for k, v in c.parameters.items():
+            ps.parameters.append(Parameter(name=f"{c.name}.{k}", type="Real", value=v))
+    return ps
+
+
+@pytest.mark.parametrize("flow_force", [True, False])
+def test_ssp_round_trip_and_fmpy_simulate_ssp(fmu_dir, tmp_path, flow_force):
+    from fmpy.ssp.simulation import simulate_ssp
+
+    system = default_system(fmu_dir)
+    if not flow_force:
+        system.component("hydraulic").parameters["flow_force_compensation"] = 1.0
+    ssp = write_ssp(system, tmp_path / "actuator.ssp")
+    back = read_ssp(ssp, extract_to=tmp_path / "x")
+    assert [c.name for c in back.components] == [c.name for c in system.components]
+    assert set(back.connections) == set(system.connections)
+    ours = run_system(back, scheme="jacobi")
+    theirs = simulate_ssp(str(ssp), stop_time=0.015, step_size=20e-6, parameter_set=_fmpy_parameter_set(back))
+    # fmpy's rows carry the time before the step and the values after it
+    x_fmpy = theirs["hydraulic.x_v"]
+    n = min(len(x_fmpy), len(ours.time) - 1)
+    diff = np.abs(x_fmpy[:n] - ours["hydraulic.x_v"][1:n + 1]).max()
+    if flow_force:
+        # fmpy starts every connection at 0 in the first step; this master at the initial
+        # outputs. They differ in one signal only, the initial flow force F_sk on the servo
+        # (-0.4 N), which the closed loop carries into a small difference.
+        assert diff < 0.02 * LIFT
+    else:
+        # same scheme, same start: the same trajectory, up to fmpy's time kept as a running sum
+        # of the step (the lift profile is evaluated at times 1e-18 s apart)
+        assert diff < 1e-5 * LIFT
+
+
+def test_parameters_travel_through_the_ssp(fmu_dir, tmp_path):
+    system = default_system(fmu_dir)
+    system.component("lift").parameters.update(rpm=7000.0, lift=6e-3)
+    back = read_ssp(write_ssp(system, tmp_path / "p.ssp"), extract_to=tmp_path / "x")
+    assert back.component("lift").parameters == {"rpm": 7000.0, "lift": 6e-3}
+    r = run_system(back, stop=round(720 / (6 * 7000) / 20e-6) * 20e-6)
+    assert r["lift.x_v_ref"].max() == pytest.approx(6e-3, rel=1e-3)
+
+
+def test_swapping_the_controller_is_one_source_change(fmu_dir, tmp_path):
+    ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
+    # edit the archive: the controller element's source, and the new FMU beside it
+    swapped = tmp_path / "b.ssp"
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(swapped, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "SystemStructure.ssd":
+                text = data.decode()
+                old = 'source="resources/CascadeController.fmu"'
+                assert text.count(old) == 1
+                data = text.replace(old, 'source="resources/PIDCascadeController.fmu"').encode()
+            zout.writestr(item, data)
+        zout.write(fmu_dir / "PIDCascadeController.fmu", "resources/PIDCascadeController.fmu")
+    system = read_ssp(swapped, extract_to=tmp_path / "x")
+    assert Path(system.component("controller").source).name == "PIDCascadeController.fmu"
+    r = run_system(system)
+    assert r.status == "complete"
+    err = np.abs(r["hydraulic.x_v"] - r["lift.x_v_ref"]).max()
+    assert err < 0.05 * LIFT
+
+
+# -- malformed input ------------------------------------------------------------------------------
+def _write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("text,msg", [
+    ('name = "x"\nstop = 1\n', "unknown key(s) stop"),
+    ('description = "no name"\n', "missing required key 'name'"),
+    ('name = "x"\nstep = "fast"\n', "key 'step' must be of type float"),
+    ('name = "x"\nstep = -1.0\n', "must be a positive finite number"),
+    ('name = "x"\nscheme = "magic"\n', "'jacobi' or 'gauss-seidel'"),
+    ('name = "x"\nsystem = "missing.ssp"\n', "does not exist"),
+    ('name = "x"\n[replace]\ncontroller = "none.fmu"\n', "does not exist"),
+    ('name = "x"\nplots = ["pie"]\n', "unknown plot(s) pie"),
+    ('name = "x"\n[parameters.lift]\nrpm = "fast"\n', "must be a number"),
+    ('name = "x"\ncycles = 1\nstop_time = 0.01\n', "either 'cycles' or 'stop_time'"),
+    ('name = "x\n', "not valid TOML"),
+])
+def test_malformed_scenarios_stop_with_the_key_named(tmp_path, text, msg):
+    p = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    assert msg in str(e.value) and str(p) in str(e.value)
+
+
+def test_missing_scenario_file(tmp_path):
+    with pytest.raises(ScenarioError, match="does not exist"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_unknown_component_or_parameter_in_a_scenario(fmu_dir, tmp_path):
+    sc = scenario_from_dict({"name": "x", "parameters": {"pump": {"p": 1.0}}})
+    with pytest.raises(SystemError_, match="no component 'pump'"):
+        run_scenario(sc, out_dir=tmp_path, fmu_dir=fmu_dir)
+    sc = scenario_from_dict({"name": "x", "parameters": {"lift": {"rmp": 1.0}}})
+    with pytest.raises(SystemError_, match="no parameter 'rmp'"):
+        run_scenario(sc, out_dir=tmp_path, fmu_dir=fmu_dir)
+
+
+def _edited_ssp(fmu_dir, tmp_path, old, new):
+    ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "SystemStructure.ssd":
+                text = data.decode()
+                assert old in text
+                data = text.replace(old, new, 1).encode()
+            zout.writestr(item, data)
+    return bad
+
+
+def test_connection_to_a_missing_port(fmu_dir, tmp_path):
+    bad = _edited_ssp(fmu_dir, tmp_path, 'endConnector="x_sk"', 'endConnector="x_servo"')
+    with pytest.raises(SystemError_, match="HydraulicValvePlant|no input 'x_servo'"):
+        validate_system(read_ssp(bad, extract_to=tmp_path / "x"))
+
+
+def test_unit_mismatch_between_connected_ports(fmu_dir, tmp_path):
+    bad = _edited_ssp(fmu_dir, tmp_path, 'startElement="servo" startConnector="x_sk"',
+                      'startElement="servo" startConnector="F_z"')
+    with pytest.raises(SystemError_, match=r"unit mismatch, output in N and input in m"):
+        validate_system(read_ssp(bad, extract_to=tmp_path / "x"))
+
+
+@pytest.mark.parametrize("damage", ["not a zip", "truncated", "no ssd", "bad xml", "missing fmu"])
+def test_malformed_ssp_files(fmu_dir, tmp_path, damage):
+    ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
+    bad = tmp_path / "bad.ssp"
+    raw = ssp.read_bytes()
+    if damage == "not a zip":
+        bad.write_bytes(b"hello")
+    elif damage == "truncated":
+        bad.write_bytes(raw[: len(raw) // 3])
+    else:
+        with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(bad, "w") as zout:
+            for item in zin.infolist():
+                data = zin.read(item)
+                if item.filename == "SystemStructure.ssd":
+                    if damage == "no ssd":
+                        continue
+                    if damage == "bad xml":
+                        data = data[:200]
+                if damage == "missing fmu" and item.filename == "resources/PiezoElectrical.fmu":
+                    continue
+                zout.writestr(item, data)
+    with pytest.raises(SystemError_) as e:
+        read_ssp(bad, extract_to=tmp_path / "x")
+    assert str(bad) in str(e.value)
+
+
+def test_broken_fmu_is_reported(tmp_path, fmu_dir):
+    from camless_fmu.system import fmu_ports
+
+    bad = tmp_path / "broken.fmu"
+    bad.write_bytes((fmu_dir / "PiezoElectrical.fmu").read_bytes()[:5000])
+    with pytest.raises(SystemError_, match="not a valid FMI 2.0 FMU"):
+        fmu_ports(bad)
+
+
+# -- runs and their result folders ----------------------------------------------------------------
+def test_cli_run_default_writes_the_result_folder(fmu_dir, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    rc = cli(["run", "--fmus", str(fmu_dir), "--out", "results", "--no-progress"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    folder = Path(next(line.split()[-1] for line in out.splitlines() if line.startswith("results")))
+    for f in ("signals.csv", "signals.npz", "metadata.json", "position.png", "velocity.png", "voltage.png",
+              "servo.png", "forces.png", "error.png", "overview.png"):
+        assert (folder / f).exists(), f
+    meta = json.loads((folder / "metadata.json").read_text())
+    assert meta["status"] == "complete" and meta["scheme"] == "gauss-seidel"
+    assert set(meta["versions"]) >= {"camless_fmu", "fmpy", "pythonfmu"}
+    assert meta["parameters"]["lift"]["parameters"]["rpm"] == 8000.0
+    header = (folder / "signals.csv").read_text().splitlines()[0]
+    assert header.startswith('"time","lift.x_v_ref"')
+    assert not (folder / "INCOMPLETE").exists()
+
+
+def test_failed_run_keeps_what_it_computed(fmu_dir, tmp_path, capsys):
+    sc = tmp_path / "bad.toml"
+    sc.write_text('name = "bad"\ncycles = 1.0\n[parameters.controller]\n"model.K_q" = -1.0\n')
+    rc = cli(["run", str(sc), "--fmus", str(fmu_dir), "--out", str(tmp_path / "r"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 1
+    assert "controller" in err and "model.K_q" in err and "INCOMPLETE" in err
+    folder = next((tmp_path / "r").iterdir())
+    meta = json.loads((folder / "metadata.json").read_text())
+    assert meta["status"] == "failed" and (folder / "INCOMPLETE").exists()
+    assert (folder / "signals.csv").exists()
+
+
+def test_cli_validate_list_and_export(fmu_dir, tmp_path, capsys):
+    assert cli(["validate", *map(str, sorted(fmu_dir.glob("*.fmu")))]) == 0
+    assert cli(["list", "ports", str(fmu_dir / "HydraulicValvePlant.fmu")]) == 0
+    assert "x_sk" in capsys.readouterr().out
+    assert cli(["list", "scenarios"]) == 0
+    out = tmp_path / "e.ssp"
+    assert cli(["export-ssp", "--fmus", str(fmu_dir), "-o", str(out)]) == 0
+    assert cli(["validate", str(out)]) == 0
+    assert cli(["validate", str(tmp_path / "nothing.fmu")]) == 1
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_parses(path):
+    load_scenario(path)
