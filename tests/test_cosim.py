@@ -264,3 +264,19 @@ def test_cli_validate_list_and_export(fmu_dir, tmp_path, capsys):
 @pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.stem)
 def test_every_shipped_scenario_parses(path):
     load_scenario(path)
+
+
+def test_generated_fmu_tables_are_current():
+    from camless_fmu.docgen import fmu_tables
+
+    assert (ROOT / "docs" / "fmus.md").read_text() == fmu_tables(), "run: python -m camless_fmu.docgen"
+
+
+def test_readme_port_table_matches_the_fmus():
+    from camless_fmu.fmu_specs import SPECS
+
+    text = (ROOT / "README.md").read_text()
+    for name, spec in SPECS.items():
+        assert f"`{name}`" in text
+        for p in list(spec.inputs) + list(spec.outputs)[:3]:
+            assert f"`{p.name}`" in text, (name, p.name)

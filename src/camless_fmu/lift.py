@@ -15,8 +15,8 @@ there) and the profile is symmetric about the maximum lift at tau = 1/2. Derivat
     s'  = 3 u^2 u',   s'' = 6 u u'^2 + 3 u^2 u'',   s''' = 6 u'^3 + 18 u u' u''
     u'  = 4 - 8 tau,  u'' = -8
 
-At 8000 rpm and 260 degrees (T = 5.42 ms) with 8 mm lift: peak velocity 4.1 m/s, peak
-deceleration 6.5 km/s^2 at full lift.
+At 8000 rpm and 260 degrees (T = 5.42 ms) with 8 mm lift: peak velocity 5.07 m/s, peak
+acceleration 5.2 km/s^2, peak deceleration 6.5 km/s^2 at full lift.
 """
 
 from __future__ import annotations
