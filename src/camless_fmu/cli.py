@@ -148,6 +148,13 @@ def cmd_export_ssp(a):
     return 0
 
 
+def cmd_report(a):
+    from .reports import run_report
+
+    run_report(a.name, out=a.out, fmu_dir=a.fmus)
+    return 0
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="camless-fmu", description="FMI co-simulation of a piezo-hydraulic camless valve actuator")
     p.add_argument("-v", "--verbose", action="store_true", help="log FMU messages and master decisions")
@@ -181,6 +188,11 @@ def build_parser():
     e.add_argument("-o", "--output")
     e.add_argument("--fmus", default="fmus")
     e.set_defaults(func=cmd_export_ssp)
+    rp = sub.add_parser("report", help="measure the paper's figures and claims (writes docs/results/)")
+    rp.add_argument("name", choices=["controllers", "force", "eta", "error-models", "coupling", "loops", "all"])
+    rp.add_argument("--out", default="docs/results")
+    rp.add_argument("--fmus", default="fmus")
+    rp.set_defaults(func=cmd_report)
     return p
 
 

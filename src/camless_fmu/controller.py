@@ -127,27 +127,38 @@ class _Sampled:
         self.k = 0            # samples taken
         self.V_in = 0.0
 
-    def _update_branch(self, x_ref: float):
-        """Hysteresis branch q from the direction of the desired piezo motion.
+    def _compensate(self, u: float) -> float:
+        """Drive voltage that gives the P-layer voltage ``u`` through the hysteresis bounds.
 
-        q = 1 (lower bound, eq. 12) while x_p,ref rises, q = 2 (upper bound, eq. 13) while it
-        falls. The direction changes only once the reference has moved back from its last
-        extremum by ``branch_deadband`` times the band a: small wiggles of a reference that
-        carries feedback must not flip the +-a/b switching term (a 2 V_h voltage step).
+        Eqs. (11)-(13): on the lower bound (q = 1, rising) the stroke is b (V_in - a/b), on the
+        upper one (q = 2, falling) b (V_in + a/b), so V_in = u - (-1)^q a/b. The branch follows
+        the desired motion relative to where the band stands now: ``y`` is the P-layer voltage
+        the bounds give for the voltages applied so far (a play of width 2 a/b, the same the
+        sandwich model produces). The branch changes only when ``u`` leaves ``y`` by more than
+        ``branch_deadband`` a/b, so small wiggles of a demand that carries feedback do not flip
+        the switching term (a 2 a/b voltage step).
         """
-        d = self.p.branch_deadband * self.m.a_hyst * self.m.K_x / self.m.c_n
-        if self.x_ext is None:
-            self.x_ext = x_ref
-        elif self.q == 1:
-            if x_ref > self.x_ext:
-                self.x_ext = x_ref
-            elif x_ref < self.x_ext - d:
-                self.q, self.x_ext = 2, x_ref
-        else:
-            if x_ref < self.x_ext:
-                self.x_ext = x_ref
-            elif x_ref > self.x_ext + d:
-                self.q, self.x_ext = 1, x_ref
+        Vh = self.m.a_hyst / self.m.b_hyst
+        if self.y_play is None:
+            self.y_play = 0.0
+        d = self.p.branch_deadband * Vh
+        if u > self.y_play + d:
+            self.q = 1
+        elif u < self.y_play - d:
+            self.q = 2
+        if not self.p.hysteresis_compensation:
+            return u
+        return u - (-1) ** self.q * Vh
+
+    def _track_play(self, V: float):
+        """Move the modelled band with the voltage actually applied (after saturation)."""
+        Vh = self.m.a_hyst / self.m.b_hyst
+        y = 0.0 if self.y_play is None else self.y_play
+        if V - y > Vh:
+            y = V - Vh
+        elif y - V > Vh:
+            y = V + Vh
+        self.y_play = y
 
     def on_grid(self, t: float) -> bool:
         """True when ``t`` is a sampling instant (to 1e-9 of a sample)."""
@@ -193,7 +204,7 @@ class CascadeController(_Sampled):
         self.a_ref_prev = None
         self.p_hat = 0.0
         self.v_hat = 0.0
-        self.x_ext = None
+        self.y_play = None
         self.holding = False
         self.e_int = 0.0
         self.ex_int = 0.0
@@ -236,7 +247,7 @@ class CascadeController(_Sampled):
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
-              "v_hat", "x_ext", "holding", "e_int", "ex_int", "v_prev", "meas_prev")
+              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev")
 
     def _eta(self, eta: float) -> float:
         Ts = self.Ts
@@ -336,11 +347,10 @@ class CascadeController(_Sampled):
         gb_i = m.K_x * m.b_hyst / m.a_n
         GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
         V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(p.eta_inner) * s_i) / gb_i
-        self._update_branch(x_ff)
-        if p.hysteresis_compensation:
-            V -= (-1) ** self.q * m.a_hyst / m.b_hyst
+        V = self._compensate(V)
         self.s_inner = s_i
         V_sat = min(max(V, p.V_min), p.V_max)
+        self._track_play(V_sat)
         self.saturated = V_sat != V
         self.V_in = V_sat
         self.k += 1
@@ -366,7 +376,7 @@ class PIDCascadeController(_Sampled):
         self.reset()
 
     _STATE = ("k", "V_in", "q", "i_outer", "i_inner", "x_p_ref_prev", "gas_armed", "Q_th_ref",
-              "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "x_ext")
+              "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "y_play")
 
     get_state = CascadeController.get_state
     set_state = CascadeController.set_state
@@ -384,7 +394,7 @@ class PIDCascadeController(_Sampled):
         self.s_outer = self.s_inner = 0.0
         self.F_gas_model = 0.0
         self.saturated = False
-        self.x_ext = None
+        self.y_play = None
 
     def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
         m, p, Ts = self.m, self.p, self.Ts
@@ -394,9 +404,14 @@ class PIDCascadeController(_Sampled):
         if not self.saturated:
             self.i_outer += Ts * e_x
         v_cmd = v_v_ref + p.kp_outer * e_x + p.ki_outer * self.i_outer + p.kd_outer * e_v
+        resting = x_v_ref <= 0.0 and v_v_ref == 0.0
+        if resting and x_v > p.seat_band:
+            # landing: set the valve down at the landing speed
+            v_cmd = -p.landing_speed + p.kd_outer * (-p.landing_speed - v_v)
+            self.i_outer = 0.0
         # Flow feed-forward from the steady state of (49) plus the acceleration and gas terms.
         Q = (m.c_m * v_cmd + m.T_M * a_v_ref + m.V_M * F_gas) / m.d_m
-        if x_v_ref <= 0.0 and v_v_ref == 0.0:
+        if resting and x_v <= p.seat_band:
             Q = -m.K_q * p.hold_opening
             self.i_outer = 0.0
         self.s_outer = e_x
@@ -413,11 +428,10 @@ class PIDCascadeController(_Sampled):
         # c_n x + b_n x' = K_x (b V + (-1)^q a).
         dx_cmd = p.kp_inner * e_p + p.ki_inner * self.i_inner + p.kd_inner * (v_ref - v_p)
         V = (m.c_n * (x_ref + dx_cmd) + m.b_n * v_ref) / (m.K_x * m.b_hyst)
-        self._update_branch(x_ref)
-        if p.hysteresis_compensation:
-            V -= (-1) ** self.q * m.a_hyst / m.b_hyst
+        V = self._compensate(V)
         self.s_inner = e_p
         V_sat = min(max(V, p.V_min), p.V_max)
+        self._track_play(V_sat)
         self.saturated = V_sat != V
         self.V_in = V_sat
         self.k += 1

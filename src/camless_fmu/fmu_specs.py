@@ -88,7 +88,7 @@ HYDRAULIC = FmuSpec(
     description="Servo valve flow, the linear hydraulic-mechanical model of Fig. 7 (eqs. 43-61), "
                 "valve seat and the exponential gas force on the exhaust valve",
     params=[("", HydraulicParams)],
-    inputs=[Port("x_sk", "m", "servo piston position", start=HydraulicParams().x_sk_null),
+    inputs=[Port("x_sk", "m", "servo piston position (start: the servo at rest, valve held shut)"),
             Port("F_ext", "N", "external force on the valve along +x_v (free input)")],
     outputs=[Port("x_v", "m", "valve position (lift), >= 0"),
              Port("v_v", "m/s", "valve velocity V_V"),

@@ -316,7 +316,9 @@ class Master:
     SCHEMES = ("jacobi", "gauss-seidel")
 
     def __init__(self, slaves, connections, step: float = 20e-6, scheme: str = "gauss-seidel",
-                 order=None, parameters=None):
+                 order=None, parameters=None, propagate_init: bool = True):
+        """``propagate_init=False`` starts every connection at 0 in the first step, as
+        ``fmpy.ssp.simulate_ssp`` does, instead of at the initial outputs (for comparisons)."""
         self.slaves = list(slaves)
         self.by_name = {s.name: s for s in self.slaves}
         if len(self.by_name) != len(self.slaves):
@@ -328,6 +330,7 @@ class Master:
         self.step, self.scheme = float(step), scheme
         self.connections = [tuple(c) for c in connections]
         self.parameters = parameters or {}
+        self.propagate_init = propagate_init
         self._check_connections()
         self.order = self._gauss_seidel_order(order)
         self.init_order = self._topological("init")
@@ -561,7 +564,7 @@ class Master:
             # Initialization: propagate initial outputs through the connections.
             for name in self.init_order:
                 buf[name] = list(self.by_name[name].get_outputs())
-            for _ in range(len(self.slaves) + 1):
+            for _ in range(len(self.slaves) + 1 if self.propagate_init else 0):
                 changed = False
                 for name in self.init_order:
                     s = self.by_name[name]
@@ -576,6 +579,8 @@ class Master:
                 s = self.by_name[name]
                 s.exit_init()
                 buf[name] = list(s.get_outputs())
+            if not self.propagate_init:
+                buf = {name: [0.0] * len(v) for name, v in buf.items()}
 
             def record_row(j):
                 for col, (kind, c, x) in enumerate(rec_plan):

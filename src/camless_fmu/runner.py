@@ -21,7 +21,7 @@ from .scenario import Scenario, load_scenario
 from .system import System, default_system, read_ssp, validate_system
 
 __all__ = ["ensure_fmus", "system_for", "run_scenario", "RunOutput", "metrics", "write_result",
-           "read_result", "versions"]
+           "read_result", "versions", "simulate_system"]
 
 log = logging.getLogger("camless_fmu.runner")
 
@@ -90,6 +90,26 @@ def stop_time_for(sc: Scenario, system: System) -> float:
     cycle = 720.0 / (6.0 * float(rpm))
     n = round(cycles * cycle / sc.step)
     return n * sc.step
+
+
+def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time=None, cycles=1.0,
+                    record=None, order=None, raise_on_error=True) -> Result:
+    """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles."""
+    from .scenario import DEFAULT_RECORD, Scenario
+
+    sc = Scenario(name="adhoc", step=step, scheme=scheme, cycles=cycles, stop_time=stop_time)
+    stop = stop_time_for(sc, system)
+    slaves = [FmuSlave(c.name, c.source) for c in system.components]
+    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
+    params = {c.name: dict(c.parameters) for c in system.components if c.parameters}
+    master = Master(slaves, conns, step=step, scheme=scheme, order=order, parameters=params)
+    rec = [r for r in (record or DEFAULT_RECORD) if r.split(".", 1)[0] in master.by_name]
+    try:
+        return master.run(stop, record=rec)
+    except CoSimulationError as e:
+        if raise_on_error:
+            raise
+        return e.result
 
 
 @dataclass

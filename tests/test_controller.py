@@ -1,0 +1,133 @@
+"""The cascade controller: the paper's claims on the error models, and in closed loop."""
+
+import numpy as np
+import pytest
+
+from camless_fmu.controller import CascadeController, ControllerModel, error_recursion
+from camless_fmu.params import ControllerParams
+from camless_fmu.runner import metrics, simulate_system
+from camless_fmu.system import default_system
+
+TS = 20e-6
+LIFT = 8e-3
+
+
+# -- claims (a) and (b) on the discrete error models (38)-(41) -------------------------------------
+@pytest.mark.parametrize("eta", [1e2, 1e4, 5e4, 9.9e4])
+def test_forward_euler_is_stable_below_2_over_ts(eta):
+    e = error_recursion("forward", eta, TS, np.zeros(3000), e0=1.0)
+    assert abs(e[-1]) < abs(e[0])
+
+
+@pytest.mark.parametrize("eta", [1.01e5, 2e5, 1e6])
+def test_forward_euler_diverges_above_2_over_ts(eta):
+    e = error_recursion("forward", eta, TS, np.zeros(400), e0=1.0)
+    assert abs(e[-1]) > 1e3
+
+
+@pytest.mark.parametrize("eta", [1e1, 1e3, 1e5, 1e7, 1e9])
+def test_backward_euler_contracts_for_every_eta(eta):
+    e = error_recursion("backward", eta, TS, np.zeros(50), e0=1.0)
+    assert all(abs(b) < abs(a) for a, b in zip(e, e[1:]))
+
+
+def test_error_under_imperfect_cancellation():
+    delta = np.ones(20000)
+    etas = [1e3, 1e4, 5e4, 9e4]
+    fe = [error_recursion("forward", eta, TS, delta)[-1] for eta in etas]
+    be = [error_recursion("backward", eta, TS, delta)[-1] for eta in etas]
+    # both converge to Delta/eta: with Forward Euler too, eta *does* reduce the error (the
+    # paper's "eta does not influence the reduction of the error" does not hold for (39)) ...
+    np.testing.assert_allclose(fe, 1 / np.array(etas), rtol=1e-3)
+    np.testing.assert_allclose(be, 1 / np.array(etas), rtol=1e-3)
+    # ... but only Backward Euler goes on reducing it beyond 2/Ts
+    big = [error_recursion("backward", eta, TS, delta[:200])[-1] for eta in (1e6, 1e7, 1e8)]
+    assert big[0] > big[1] > big[2] > 0
+
+
+def test_backward_euler_gain_of_the_realisable_law():
+    c = CascadeController(ControllerParams(method=0))
+    for eta in (1e3, 1e5, 1e9):
+        assert c._eta(eta) == pytest.approx(eta / (1 + eta * TS))
+        assert c._eta(eta) < 1 / TS
+    assert CascadeController(ControllerParams(method=1))._eta(1e5) == 1e5
+
+
+def test_hysteresis_switching_follows_the_band_with_a_deadband():
+    c = CascadeController()
+    Vh = c.m.a_hyst / c.m.b_hyst
+    V = [c._compensate(u) for u in (20.0, 40.0, 60.0)]
+    for v in V:
+        c._track_play(v)
+    assert c.q == 1 and V[-1] == pytest.approx(60.0 + Vh)       # rising: lower bound, V = u + a/b
+    assert c.y_play == pytest.approx(60.0)                       # the band now gives V_z = 60 V
+    c._track_play(c._compensate(60.0 - 0.1 * Vh))                # a wiggle back: stays rising
+    assert c.q == 1
+    V = c._compensate(50.0)                                      # a real reversal
+    assert c.q == 2 and V == pytest.approx(50.0 - Vh)
+
+
+# -- closed loop on the co-simulated FMUs -----------------------------------------------------------
+def run(fmu_dir, controller="CascadeController", **params):
+    s = default_system(fmu_dir, controller=controller)
+    for key, value in params.items():
+        comp, name = key.split("__", 1)
+        s.component(comp).parameters[name.replace("__", ".")] = value
+    return metrics(simulate_system(s, raise_on_error=False))
+
+
+@pytest.mark.parametrize("rpm", [8000.0, 7000.0])
+def test_exhaust_event_is_tracked_and_lands_softly(fmu_dir, rpm):
+    m = run(fmu_dir, lift__rpm=rpm)
+    assert m["max_position_error_rel"] < 0.01          # acceptance 2 %, aim 1 %
+    assert m["seating_velocity"] < 0.1                 # acceptance 0.3 m/s, aim 0.1 m/s
+    assert m["max_velocity_error"] < 0.1 * 5.07 * rpm / 8000
+    assert m["F_gas_peak"] == pytest.approx(700.0)
+
+
+def test_hysteresis_compensation_reduces_the_error(fmu_dir):
+    on, off = run(fmu_dir), run(fmu_dir, controller__hysteresis_compensation=False)
+    assert off["max_position_error"] > 1.3 * on["max_position_error"]
+    pid_on = run(fmu_dir, "PIDCascadeController")
+    pid_off = run(fmu_dir, "PIDCascadeController", controller__hysteresis_compensation=False)
+    assert pid_off["max_position_error"] > 2 * pid_on["max_position_error"]
+
+
+def test_pid_pid_cascade_swapped_in(fmu_dir):
+    for rpm in (8000.0, 7000.0):
+        m = run(fmu_dir, "PIDCascadeController", lift__rpm=rpm)
+        assert m["max_position_error_rel"] < 0.02 and m["seating_velocity"] < 0.3
+
+
+def test_gas_force_reaches_the_piezo_as_a_few_newtons(fmu_dir):
+    s1, s0 = default_system(fmu_dir), default_system(fmu_dir)
+    s0.component("hydraulic").parameters["F_gas_peak"] = 0.0
+    r1, r0 = simulate_system(s1), simulate_system(s0)
+    dF = np.abs(r1["servo.F_load"] - r0["servo.F_load"]).max()
+    assert r1["hydraulic.F_gas"].max() == pytest.approx(700.0)
+    assert 1.0 < dF < 35.0                      # measured 19.9 N: 2.8 % of the gas force
+
+
+@pytest.mark.slow
+def test_found_in_closed_loop_inner_loop(fmu_dir):
+    be = {eta: run(fmu_dir, controller__eta_inner=eta)["max_position_error"] for eta in (3.16e4, 1e5, 1e6)}
+    fe = {eta: run(fmu_dir, controller__method=1, controller__eta_inner=eta)["max_position_error"]
+          for eta in (1e5, 1e6)}
+    # Backward Euler: the larger eta, the smaller the error (down to the 1/Ts limit)
+    assert be[3.16e4] > be[1e5] > be[1e6]
+    # Forward Euler: beyond 2/Ts the error grows (bounded by saturation, but 10x worse)
+    assert fe[1e6] > 5 * fe[1e5]
+
+
+@pytest.mark.slow
+def test_found_in_closed_loop_outer_loop(fmu_dir):
+    # The outer loop is not protected by Backward Euler: its Euler model of the hydraulic
+    # dynamics over one sample does not hold, and a large eta makes the error grow.
+    m4 = run(fmu_dir, controller__eta_outer=1e4)["max_position_error"]
+    m5 = run(fmu_dir, controller__eta_outer=1e5)["max_position_error"]
+    assert m5 > 5 * m4
+    # Under a -20 % mismatch (flow gain and band), the error is dominated by the mismatch
+    m0 = ControllerModel()
+    mm = {"controller__model__K_q": 0.8 * m0.K_q, "controller__model__a_hyst": 0.8 * m0.a_hyst}
+    e_mm = run(fmu_dir, **mm)["max_position_error"]
+    assert e_mm > 5 * m4
