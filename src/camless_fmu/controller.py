@@ -108,6 +108,7 @@ def error_recursion(method: str, eta: float, Ts: float, delta, e0: float = 0.0):
     Delta at k-1; solving eq. (40) for e(k) gives Delta(k), used here.)
     """
     e = [float(e0)]
+    delta = [float(d) for d in delta]
     if method == "forward":
         for k in range(1, len(delta)):
             e.append((1.0 - Ts * eta) * e[-1] + Ts * delta[k - 1])

@@ -132,8 +132,8 @@ ETAS = {"outer": np.logspace(2.5, 6.0, 8), "inner": np.logspace(3.0, 6.5, 8)}
 def report_eta(out: Path, fmu_dir, etas=None) -> str:
     """Max tracking error against eta, per loop, both methods, nominal model and -20 % mismatch.
 
-    Each sweep varies the eta of one loop over three and a half decades with the other loop at
-    its default (eta_outer 1e4, eta_inner 1e6 1/s).
+    Each sweep varies the eta of one loop over three and a half decades; the other loop is at
+    eta_inner = 1e5 (below 2/Ts, usable by both methods) or eta_outer = 1e4 (default).
     """
     etas = etas or ETAS
     m0 = ControllerModel()
@@ -144,8 +144,11 @@ def report_eta(out: Path, fmu_dir, etas=None) -> str:
             for mm_label, mm in (("nominal model", {}), ("-20 % mismatch", mismatch)):
                 errs = []
                 for eta in etas[loop]:
+                    # the other loop at a value both methods can use: eta_inner = 1e5 (below
+                    # 2/Ts) while the outer loop is swept, eta_outer = 1e4 (default) otherwise
+                    other = {"controller__eta_inner": 1e5} if loop == "outer" else {}
                     res = simulate_system(_system(fmu_dir, controller__method=method,
-                                                  **{f"controller__eta_{loop}": float(eta)}, **mm),
+                                                  **{f"controller__eta_{loop}": float(eta)}, **other, **mm),
                                           raise_on_error=False)
                     m = metrics(res)
                     e, e_any = m.get("max_position_error", np.nan), m.get("max_position_error_any", np.nan)
@@ -169,7 +172,7 @@ def report_eta(out: Path, fmu_dir, etas=None) -> str:
         ax.text(2 / Ts, 12, " 2/Ts (FE limit of eq. 39)", fontsize=8)
         ax.axvline(1 / Ts, color="grey", ls=":", lw=1)
         ax.set_xlabel(f"eta of the {loop} loop [1/s]")
-        ax.set_title(f"{loop} loop swept, the other at its default")
+        ax.set_title("outer loop swept (eta_inner = 1e5)" if loop == "outer" else "inner loop swept (eta_outer = 1e4)")
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("max position error during the event [um]\n(x: diverged, or the valve lost)")
     axes[1].legend(fontsize=8)
