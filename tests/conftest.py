@@ -78,6 +78,9 @@ class FmuRunner:
         self.t += h
 
     def close(self):
+        if getattr(self, "closed", False):
+            return
+        self.closed = True
         try:
             self.f.terminate()
         except Exception:

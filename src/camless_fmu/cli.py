@@ -189,7 +189,7 @@ def build_parser():
     e.add_argument("--fmus", default="fmus")
     e.set_defaults(func=cmd_export_ssp)
     rp = sub.add_parser("report", help="measure the paper's figures and claims (writes docs/results/)")
-    rp.add_argument("name", choices=["controllers", "force", "eta", "error-models", "coupling", "loops", "all"])
+    rp.add_argument("name", choices=["controllers", "faults", "force", "eta", "error-models", "coupling", "loops", "all"])
     rp.add_argument("--out", default="docs/results")
     rp.add_argument("--fmus", default="fmus")
     rp.set_defaults(func=cmd_report)

@@ -14,9 +14,10 @@ from .lift import LiftProfile
 from .params import (ControllerParams, HydraulicParams, LiftProfileParams, PIDParams,
                      PiezoElectricalParams, ServoValveParams)
 from .piezo import PiezoElectrical
+from .sensor import PositionSensor, SensorParams
 from .servo import ServoValve
 
-__all__ = ["SPECS", "PIEZO", "SERVO", "HYDRAULIC", "LIFT", "CASCADE", "PID"]
+__all__ = ["SPECS", "PIEZO", "SERVO", "HYDRAULIC", "LIFT", "CASCADE", "PID", "SENSOR"]
 
 
 # -- piezo electrical stage ---------------------------------------------------------------------
@@ -217,5 +218,22 @@ PID = FmuSpec(
     create=lambda r: _CtrlCore(PIDCascadeController(r[""], r["model."])),
     initialize=_ctrl_init, step=_ctrl_step, read=_ctrl_read, check_step=_ctrl_check)
 
+# -- position sensor (faults) -------------------------------------------------------------------
+def _sensor_step(c, u, t, h):
+    c.step(u[0], t, h)
+    return [c.x_out]
+
+
+SENSOR = FmuSpec(
+    model_name="PositionSensor",
+    description="Valve position sensor with white noise and a frozen reading (fault studies); "
+                "goes between HydraulicValvePlant.x_v and CascadeController.x_v",
+    params=[("", SensorParams)],
+    inputs=[Port("x_v_true", "m", "true valve position")],
+    outputs=[Port("x_v", "m", "measured valve position", init_depends=("x_v_true",))],
+    create=lambda r: PositionSensor(r[""]),
+    initialize=lambda c, u, t0: c.reset(u[0], t0),
+    step=_sensor_step, read=lambda c: [c.x_out])
+
 #: model name -> spec
-SPECS = {s.model_name: s for s in (PIEZO, SERVO, HYDRAULIC, LIFT, CASCADE, PID)}
+SPECS = {s.model_name: s for s in (PIEZO, SERVO, HYDRAULIC, LIFT, CASCADE, PID, SENSOR)}

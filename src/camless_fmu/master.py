@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Master", "FmuSlave", "PythonSlave", "Result", "CoSimulationError", "AlgebraicLoopError",
-           "MasterError", "STATUS"]
+__all__ = ["Master", "FmuSlave", "PythonSlave", "Result", "Checkpoint", "CoSimulationError",
+           "AlgebraicLoopError", "MasterError", "STATUS"]
 
 log = logging.getLogger("camless_fmu.master")
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
@@ -58,6 +58,17 @@ class CoSimulationError(RuntimeError):
 
 
 @dataclass
+class Checkpoint:
+    """The whole co-simulation after step ``k``: every FMU's serialised state and the exchanged
+    values. ``Master.run(..., resume=checkpoint)`` continues from it in a new set of instances."""
+
+    k: int
+    time: float
+    states: dict
+    buffers: dict
+
+
+@dataclass
 class Result:
     """Recorded signals of a run. ``status``: 'complete', 'failed' or 'interrupted'."""
 
@@ -71,6 +82,7 @@ class Result:
     wall_time: float = 0.0
     steps_done: int = 0
     order: list = field(default_factory=list)
+    checkpoint: Checkpoint | None = None
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.signals[name]
@@ -167,6 +179,16 @@ class PythonSlave(_SlaveBase):
     def set_state(self, s):
         self.u, self.y = dict(s[0]), dict(s[1])
 
+    def serialize_state(self) -> bytes:
+        import pickle
+
+        return pickle.dumps(self.get_state())
+
+    def restore_state(self, blob: bytes):
+        import pickle
+
+        self.set_state(pickle.loads(blob))
+
 
 class FmuSlave(_SlaveBase):
     """An FMI 2.0 co-simulation FMU loaded and validated by fmpy."""
@@ -176,10 +198,16 @@ class FmuSlave(_SlaveBase):
 
         self.name = name
         self.path = Path(fmu_path)
-        self.md = read_model_description(str(self.path), validate=True)
+        if not self.path.exists():
+            raise MasterError(f"{name}: FMU {self.path} does not exist")
+        try:
+            self.md = read_model_description(str(self.path), validate=True)
+        except Exception as e:  # noqa: BLE001 - fmpy raises zipfile, lxml and plain errors
+            raise MasterError(f"{name}: {self.path} is not a valid FMI 2.0 FMU: {type(e).__name__}: {e}") from None
         if self.md.coSimulation is None:
             raise MasterError(f"{name}: {self.path.name} does not support co-simulation")
         self.unzip_dir = extract(str(self.path), unzipdir=unzip_dir)
+        self._check_pythonfmu_resources()
         self.vars = {v.name: v for v in self.md.modelVariables}
         unit = lambda v: v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""  # noqa: E731
         self.inputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "input"}
@@ -201,6 +229,18 @@ class FmuSlave(_SlaveBase):
         self.fmu = None
         self.instantiated = False
         self.dead = False
+
+    def _check_pythonfmu_resources(self):
+        """pythonfmu's binary crashes the process when its resources are missing: check first."""
+        if "pythonfmu" not in (self.md.generationTool or "").lower():
+            return
+        res = Path(self.unzip_dir) / "resources"
+        slave = res / "slavemodule.txt"
+        if not slave.exists():
+            raise MasterError(f"{self.name}: {self.path} is damaged: resources/slavemodule.txt is missing")
+        module = slave.read_text().strip()
+        if not (res / f"{module}.py").exists():
+            raise MasterError(f"{self.name}: {self.path} is damaged: resources/{module}.py is missing")
 
     def instantiate(self, start_time, stop_time, callbacks=None):
         from fmpy.fmi2 import FMU2Slave
@@ -307,6 +347,20 @@ class FmuSlave(_SlaveBase):
 
     def set_state(self, s):
         self.fmu.setFMUstate(s)
+
+    def serialize_state(self) -> bytes:
+        st = self.fmu.getFMUstate()
+        try:
+            return bytes(self.fmu.serializeFMUstate(st))
+        finally:
+            self.fmu.freeFMUstate(st)
+
+    def restore_state(self, blob: bytes):
+        st = self.fmu.deSerializeFMUstate(bytes(blob))
+        try:
+            self.fmu.setFMUstate(st)
+        finally:
+            self.fmu.freeFMUstate(st)
 
 
 # -- the master -----------------------------------------------------------------------------------
@@ -508,10 +562,17 @@ class Master:
                                 component=s.name, time=t, status=STATUS[status], messages=msgs, result=result)
 
     def run(self, stop_time: float, start_time: float = 0.0, record=None, record_every: int = 1,
-            progress: bool = False) -> Result:
-        """Simulate from ``start_time`` to ``stop_time``; ``record`` is a list of 'component.variable'."""
+            progress: bool = False, checkpoint_at: float | None = None, resume: Checkpoint | None = None) -> Result:
+        """Simulate from ``start_time`` to ``stop_time``; ``record`` is a list of 'component.variable'.
+
+        ``checkpoint_at``: save the whole co-simulation at that time into ``result.checkpoint``;
+        ``resume``: continue from such a checkpoint (fresh instances, states restored) instead of
+        from the start; the recording then begins at the checkpoint's time.
+        """
         h = self.step
         n = int(round((stop_time - start_time) / h))
+        k0 = resume.k if resume is not None else 0
+        k_ck = None if checkpoint_at is None else int(round((checkpoint_at - start_time) / h))
         if n < 1 or abs(n * h - (stop_time - start_time)) > 1e-6 * h:
             raise MasterError(f"stop time {stop_time} s is not a whole number of {h} s steps after "
                               f"{start_time} s")
@@ -522,9 +583,9 @@ class Master:
                 raise MasterError(f"cannot record {comp}.{var}: no such output or input")
         record_every = max(int(record_every), 1)
         self._bind(record)
-        n_rec = n // record_every + 1
+        n_rec = (n - k0) // record_every + 1
         data = np.full((n_rec, len(record)), np.nan)
-        times = start_time + np.arange(n_rec) * h * record_every
+        times = start_time + (k0 + np.arange(n_rec) * record_every) * h
         names = [f"{c}.{v}" for c, v in record]
         units = {f"{c}.{v}": (self.by_name[c].outputs.get(v) if v in self.by_name[c].outputs
                               else self.by_name[c].inputs[v]) for c, v in record}
@@ -581,6 +642,10 @@ class Master:
                 buf[name] = list(s.get_outputs())
             if not self.propagate_init:
                 buf = {name: [0.0] * len(v) for name, v in buf.items()}
+            if resume is not None:
+                for sl in self.slaves:
+                    sl.restore_state(resume.states[sl.name])
+                buf = {name: list(v) for name, v in resume.buffers.items()}
 
             def record_row(j):
                 for col, (kind, c, x) in enumerate(rec_plan):
@@ -598,7 +663,7 @@ class Master:
             jacobi = self.scheme == "jacobi"
             srcs = {s.name: self._src[s.name] for s in slaves}
             has_in = {s.name: bool(self._in[s.name]) for s in slaves}
-            for k in range(n):
+            for k in range(k0, n):
                 t = start_time + k * h
                 if jacobi:
                     new_in = {s.name: [buf[a][i] for a, i in srcs[s.name]] for s in slaves if has_in[s.name]}
@@ -625,9 +690,13 @@ class Master:
                             log.warning("%s: warning in fmi2DoStep at t = %.9g s: %s", s.name, t, s.messages()[-1:])
                         buf[s.name] = s.get_outputs()
                 steps_done = k + 1
-                if steps_done % record_every == 0:
+                if (steps_done - k0) % record_every == 0:
                     record_row(rows)
                     rows += 1
+                if steps_done == k_ck:
+                    result.checkpoint = Checkpoint(k=steps_done, time=start_time + steps_done * h,
+                                                   states={sl.name: sl.serialize_state() for sl in slaves},
+                                                   buffers={nm: list(v) for nm, v in buf.items()})
                 if bar is not None:
                     bar.update(1)
             if bar is not None:

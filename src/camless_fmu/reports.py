@@ -278,7 +278,37 @@ def report_loops(out: Path, fmu_dir=None) -> str:
     return _md_table(["model", "loop width at 75 V [um]"], [[k, f"{v:.2f}"] for k, v in widths.items()])
 
 
-REPORTS = {"controllers": report_controllers, "force": report_force, "eta": report_eta,
+def report_faults(out: Path, fmu_dir) -> str:
+    """One row per fault scenario (scenarios/fault-*.toml), plus the nominal run."""
+    from .runner import run_scenario
+    from .scenario import SCENARIO_DIR, load_scenario, scenario_from_dict
+
+    cases = [scenario_from_dict({"name": "nominal", "description": "no fault"})]
+    cases += [load_scenario(p) for p in sorted(SCENARIO_DIR.glob("fault-*.toml"))]
+    rows, data = [], {}
+    for sc in cases:
+        try:
+            res = run_scenario(sc, fmu_dir=fmu_dir, write=False).result
+        except Exception as e:  # noqa: BLE001 - a fault that stops the run is a row too
+            res = getattr(e, "result", None)
+        m = metrics(res) if res is not None else {}
+        e = m.get("max_position_error", float("nan"))
+        e_any = m.get("max_position_error_any", float("nan"))
+        vs = m.get("seating_velocity", float("nan"))
+        bounded = res is not None and res.status == "complete" and np.isfinite(e_any) and e_any < LIFT
+        survived = bounded and e < 0.02 * LIFT and 0 < vs < 0.3
+        data[sc.name] = dict(m, bounded=bool(bounded), survived=bool(survived))
+        rows.append([sc.name, sc.description, f"{e * 1e6:.0f}", f"{100 * e / LIFT:.2f}",
+                     f"{vs:.3f}" if vs > 0 else "no landing", "yes" if bounded else "NO",
+                     "yes" if survived else "NO"])
+    (out / "faults.json").write_text(json.dumps(data, indent=2, default=float))
+    return ("8000 rpm, one cycle, Gauss-Seidel, 20 us. Survived: position error below 2 % of the lift "
+            "during the event and a landing below 0.3 m/s.\n\n" + _md_table(
+                ["scenario", "fault", "max position error [um]", "[% of lift]", "seating velocity [m/s]",
+                 "bounded", "survived"], rows))
+
+
+REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
            "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops}
 
 

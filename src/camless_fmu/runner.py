@@ -61,7 +61,7 @@ def system_for(sc: Scenario, fmu_dir="fmus") -> System:
     """The system a scenario runs: default or from its .ssp, with its replacements and parameters."""
     if sc.system == "default":
         ensure_fmus(fmu_dir)
-        system = default_system(fmu_dir, controller=sc.controller)
+        system = default_system(fmu_dir, controller=sc.controller, position_sensor=sc.position_sensor)
     else:
         system = read_ssp(sc.resolve(sc.system))
     for comp, src in sc.replace.items():

@@ -6,6 +6,7 @@ A scenario is a TOML file in ``scenarios/``::
     description = "..."
     system = "default"                   # the five FMUs wired by port name, or a path to an .ssp
     controller = "CascadeController"     # default system only: which controller FMU
+    position_sensor = false              # default system only: a PositionSensor (noise, freeze)
     cycles = 1.0                         # stop time in engine cycles (720 crank degrees) ...
     # stop_time = 0.015                  # ... or in seconds
     step = 20e-6                         # communication step [s]
@@ -46,7 +47,7 @@ SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 
 _KEYS = {"name": str, "description": str, "system": str, "controller": str, "cycles": float,
          "stop_time": float, "step": float, "scheme": str, "order": list, "record": list,
-         "record_every": int, "plots": list, "parameters": dict, "replace": dict}
+         "record_every": int, "plots": list, "parameters": dict, "replace": dict, "position_sensor": bool}
 
 
 class ScenarioError(ValueError):
@@ -70,6 +71,7 @@ class Scenario:
     plots: list = field(default_factory=lambda: list(PLOTS))
     parameters: dict = field(default_factory=dict)
     replace: dict = field(default_factory=dict)
+    position_sensor: bool = False
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in _KEYS if getattr(self, k) is not None}
@@ -116,7 +118,7 @@ def scenario_from_dict(data: dict, path: Path | None = None) -> Scenario:
         if not ok:
             _fail(where, f"key '{k}' must be of type {t.__name__}, not {type(v).__name__} ({v!r})")
     sc = Scenario(name=data["name"], path=path)
-    for k in ("description", "system", "controller", "scheme", "record_every"):
+    for k in ("description", "system", "controller", "scheme", "record_every", "position_sensor"):
         if k in data:
             setattr(sc, k, data[k])
     for k in ("cycles", "stop_time", "step"):

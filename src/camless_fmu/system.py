@@ -110,13 +110,23 @@ def fmu_ports(fmu_path) -> dict:
     return ports
 
 
-def default_system(fmu_dir="fmus", controller: str = "CascadeController", name="CamlessActuator") -> System:
-    """The five FMUs of the actuator wired by port name (``F_ext`` stays free)."""
+def default_system(fmu_dir="fmus", controller: str = "CascadeController", name="CamlessActuator",
+                   position_sensor: bool = False) -> System:
+    """The five FMUs of the actuator wired by port name (``F_ext`` stays free).
+
+    ``position_sensor``: a ``PositionSensor`` (noise, frozen reading) between the valve position
+    of the plant and the controller's measurement.
+    """
     fmu_dir = Path(fmu_dir)
     models = dict(DEFAULT_COMPONENTS, controller=controller)
     comps = [Component(n, str(fmu_dir / f"{m}.fmu")) for n, m in models.items()]
     ports = {c.name: fmu_ports(c.source) for c in comps}
-    return System(name, comps, auto_connect(comps, ports))
+    conns = auto_connect(comps, ports)
+    if position_sensor:
+        comps.append(Component("sensor", str(fmu_dir / "PositionSensor.fmu")))
+        conns = [c for c in conns if not (c.end_element == "controller" and c.end_connector == "x_v")]
+        conns += [Connection("hydraulic", "x_v", "sensor", "x_v_true"), Connection("sensor", "x_v", "controller", "x_v")]
+    return System(name, comps, conns)
 
 
 def auto_connect(comps, ports) -> list:
