@@ -49,10 +49,12 @@ def cmd_run(a):
             raise ValueError(f"--set {item!r}: expected component.parameter=value")
         k, v = item.split("=", 1)
         overrides[k] = _value(v)
-    out = run_scenario(sc, out_dir=a.out, fmu_dir=a.fmus, progress=not a.no_progress, overrides=overrides)
+    out = run_scenario(sc, out_dir=a.out, fmu_dir=a.fmus, progress=not a.no_progress, overrides=overrides,
+                       engine=a.engine)
     m = out.metrics
+    scheme = sc.scheme if a.engine == "master" else "libcosim"
     print(f"scenario   {sc.name} ({out.result.status}, {out.result.steps_done} steps of {sc.step * 1e6:g} us, "
-          f"{sc.scheme}, {out.result.wall_time:.2f} s wall)")
+          f"{scheme}, {out.result.wall_time:.2f} s wall)")
     if "max_position_error" in m:
         print(f"position   max error {m['max_position_error'] * 1e6:.1f} um = "
               f"{100 * m['max_position_error_rel']:.2f} % of the lift; seating velocity {m['seating_velocity']:.3f} m/s")
@@ -171,6 +173,8 @@ def build_parser():
     r.add_argument("--cycles", type=float, help="engine cycles to simulate")
     r.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
     r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--engine", choices=["master", "libcosim"], default="master",
+                   help="co-simulation engine: this project's master, or OSP libcosim (libcosimpy)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="validate FMUs (fmpy), systems (.ssp) and scenarios (.toml)")
     v.add_argument("paths", nargs="+")

@@ -184,7 +184,7 @@ class HydraulicPlant:
             return 0.0
         # Landing inside the step: locate x_v = 0 on the exact solution.
         t_c = bisect_event(lambda t: (self.free.step_uncached(x0, w, t)[2] if t > 0 else x0[2]),
-                           0.0, dt, tol=1e-12)
+                           0.0, dt, tol=1e-11)
         xc = self.free.step_uncached(x0, w, t_c) if t_c > 0 else x0
         self.pressure = xc[0]
         self.v_seat = abs(min(xc[1], 0.0))

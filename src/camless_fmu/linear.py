@@ -17,6 +17,8 @@ for 2 or 3 states that is several times cheaper than a NumPy call.
 
 from __future__ import annotations
 
+import cmath
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -38,6 +40,20 @@ class AffineFlow:
         self.A = np.array(A, dtype=float)
         self.n = self.A.shape[0]
         self._cached = self._make_cache()
+        # Eigen-decomposition for steps of arbitrary length (event location): A = V diag(l) V^-1.
+        # Used when V is well conditioned; defective or nearly defective matrices use expm.
+        lam, V = np.linalg.eig(self.A)
+        self._eig = None
+        self._eig2 = None
+        if np.linalg.cond(V) < 1e8:
+            Vi = np.linalg.inv(V)
+            self._eig = ([complex(x) for x in lam], [[complex(x) for x in row] for row in V],
+                         [[complex(x) for x in row] for row in Vi])
+            if self.n == 2 and np.all(np.abs(lam.imag) == 0) and np.all(lam.real != 0):
+                # real, distinct, non-zero eigenvalues (an RC network): unrolled float arithmetic
+                l1, l2 = float(lam[0].real), float(lam[1].real)
+                V, Vi = V.real, Vi.real
+                self._eig2 = (l1, l2, *map(float, V.ravel()), *map(float, Vi.ravel()))
 
     def _make_cache(self):
         A, n = self.A, self.n
@@ -68,8 +84,29 @@ class AffineFlow:
         )
 
     def step_uncached(self, x, w, h: float):
-        """As :meth:`step` for a one-off ``h`` (event location), without filling the cache."""
+        """As :meth:`step` for a one-off ``h`` (event location), without filling the cache.
+
+        Through the eigen-decomposition: x(h) = V (e^{l h} z0 + g(h) zw), z = V^-1 x, with
+        g = (e^{l h} - 1)/l (h for l = 0), in plain complex arithmetic.
+        """
         n = self.n
+        if self._eig2 is not None:
+            l1, l2, v00, v01, v10, v11, i00, i01, i10, i11 = self._eig2
+            e1, e2 = math.exp(l1 * h), math.exp(l2 * h)
+            c1 = e1 * (i00 * x[0] + i01 * x[1]) + (e1 - 1.0) / l1 * (i00 * w[0] + i01 * w[1])
+            c2 = e2 * (i10 * x[0] + i11 * x[1]) + (e2 - 1.0) / l2 * (i10 * w[0] + i11 * w[1])
+            return (v00 * c1 + v01 * c2, v10 * c1 + v11 * c2)
+        if self._eig is not None:
+            lam, V, Vi = self._eig
+            z0 = [sum(Vi[i][j] * x[j] for j in range(n)) for i in range(n)]
+            zw = [sum(Vi[i][j] * w[j] for j in range(n)) for i in range(n)]
+            c = []
+            for i in range(n):
+                li = lam[i]
+                e = cmath.exp(li * h)
+                g = h if abs(li * h) < 1e-12 else (e - 1.0) / li
+                c.append(e * z0[i] + g * zw[i])
+            return tuple(sum(V[i][j] * c[j] for j in range(n)).real for i in range(n))
         M = np.zeros((2 * n, 2 * n))
         M[:n, :n] = self.A * h
         M[:n, n:] = np.eye(n) * h

@@ -198,7 +198,7 @@ class PiezoElectrical:
             def g(t, x0=x0, w=w, flow=flow, bound=bound):
                 return flow.step_uncached(x0, w, t)[0] - bound if t > 0 else x0[0] - bound
 
-            t_c = bisect_event(g, 0.0, remaining, tol=1e-13)
+            t_c = bisect_event(g, 0.0, remaining, tol=1e-11)
             x_c = flow.step_uncached(x0, w, t_c) if t_c > 0 else x0
             x = (bound, x_c[1])
             remaining -= t_c

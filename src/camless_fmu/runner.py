@@ -159,7 +159,7 @@ def metrics(res: Result, lift: float | None = None) -> dict:
 
 
 def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, write=True,
-                 overrides=None, plots=True) -> RunOutput:
+                 overrides=None, plots=True, engine="master") -> RunOutput:
     """Run a scenario (a :class:`Scenario` or a path); write its result folder under ``out_dir``.
 
     A run that fails or is interrupted still writes what it computed, with ``status`` in the
@@ -186,7 +186,15 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
         (folder / "metadata.json").write_text(json.dumps(meta, indent=2, default=str))
     error = None
     try:
-        res = master.run(stop, record=record, record_every=sc.record_every, progress=progress)
+        if engine == "libcosim":
+            from .hosts import run_libcosim
+
+            meta.update(scheme="libcosim fixed step (Jacobi)", order=None, engine="libcosim")
+            res = run_libcosim(system, stop, sc.step, record=record)
+        elif engine == "master":
+            res = master.run(stop, record=record, record_every=sc.record_every, progress=progress)
+        else:
+            raise ValueError(f"engine {engine!r} is not 'master' or 'libcosim'")
     except CoSimulationError as e:
         error, res = e, e.result
     m = metrics(res)

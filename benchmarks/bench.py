@@ -1,0 +1,168 @@
+"""Cost of the co-simulation: the same system, three engine cycles at 8000 rpm, 20 us.
+
+    python benchmarks/bench.py [--cycles 3] [--json benchmarks/bench.json] [--only NAME,...]
+
+Each case runs in its own process (so that its peak memory is its own) and reports wall time,
+microseconds per communication step, real-time factor (simulated / wall time) and peak resident
+memory; the last column is the wall time relative to this project's master (Gauss-Seidel), so the
+table holds on a noisy machine. Cases:
+
+* ``master-gs``, ``master-jacobi``: camless_fmu.master.Master on fmpy's FMU2Slave;
+* ``monolithic``: the same physics cores in one Python loop, no FMI;
+* ``bare-fmi``: the same FMUs stepped by the tightest loop of raw fmi2SetReal/fmi2DoStep/
+  fmi2GetReal calls on preallocated arrays, no master logic (what the FMUs themselves cost);
+* ``fmpy-ssp``: fmpy.ssp.simulate_ssp on the exported .ssp (Jacobi);
+* ``libcosim``: OSP libcosim (libcosimpy) on the same FMUs (fixed-step, Jacobi-like).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+CASES = ["master-gs", "master-jacobi", "monolithic", "bare-fmi", "fmpy-ssp", "libcosim"]
+H = 20e-6
+
+
+def _case(name, cycles, fmu_dir):
+    from camless_fmu.system import default_system, write_ssp
+
+    stop = round(cycles * 0.015 / H) * H
+    n = int(round(stop / H))
+    system = default_system(fmu_dir)
+    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
+    if name.startswith("master"):
+        from camless_fmu.master import FmuSlave, Master
+
+        m = Master([FmuSlave(c.name, c.source) for c in system.components], conns,
+                   scheme="gauss-seidel" if name == "master-gs" else "jacobi")
+        t0 = time.perf_counter()
+        m.run(stop, record=["hydraulic.x_v"])
+        return time.perf_counter() - t0, n
+    if name == "monolithic":
+        from camless_fmu.monolithic import simulate_monolithic
+
+        t0 = time.perf_counter()
+        simulate_monolithic(stop_time=stop)
+        return time.perf_counter() - t0, n
+    if name == "bare-fmi":
+        return _bare(system, conns, n)
+    if name == "fmpy-ssp":
+        from fmpy.ssp.simulation import simulate_ssp
+
+        ssp = write_ssp(system, Path(tempfile.mkdtemp()) / "a.ssp")
+        t0 = time.perf_counter()
+        simulate_ssp(str(ssp), stop_time=stop - 0.5 * H, step_size=H)
+        return time.perf_counter() - t0, n
+    if name == "libcosim":
+        from camless_fmu.hosts import run_libcosim
+
+        t0 = time.perf_counter()
+        run_libcosim(system, stop, record=["hydraulic.x_v"])
+        return time.perf_counter() - t0, n
+    raise ValueError(name)
+
+
+def _bare(system, conns, n):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+
+    from camless_fmu.master import Master, PythonSlave  # noqa: F401 - order only
+
+    order = [c.name for c in system.components]
+    fmus, md = {}, {}
+    for c in system.components:
+        md[c.name] = read_model_description(c.source)
+        f = FMU2Slave(guid=md[c.name].guid, unzipDirectory=extract(c.source),
+                      modelIdentifier=md[c.name].coSimulation.modelIdentifier, instanceName=c.name)
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        fmus[c.name] = f
+    vr = {c: {v.name: v.valueReference for v in md[c].modelVariables} for c in order}
+    outs = {c: [src_o for (src, src_o, dst, dst_i) in conns if src == c] for c in order}
+    outs = {c: list(dict.fromkeys(v)) for c, v in outs.items()}
+    ins = {c: [(src, outs[src].index(o), i) for (src, o, dst, i) in conns if dst == c] for c in order}
+    arr = {}
+    for c in order:
+        f = fmus[c]._functions
+        ni, no = len(ins[c]), len(outs[c])
+        arr[c] = (f["fmi2SetReal"], f["fmi2DoStep"], f["fmi2GetReal"], fmus[c].component,
+                  (fmi2ValueReference * ni)(*[vr[c][i] for _, _, i in ins[c]]), (fmi2Real * ni)(), ni,
+                  (fmi2ValueReference * no)(*[vr[c][o] for o in outs[c]]), (fmi2Real * no)(), no,
+                  [(s, j) for s, j, _ in ins[c]])
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * H
+        for c in order:
+            set_, step, get, comp, ivr, ival, ni, ovr, oval, no, src = arr[c]
+            if ni:
+                for j, (s, m) in enumerate(src):
+                    ival[j] = arr[s][8][m]
+                set_(comp, ivr, ni, ival)
+            step(comp, t, H, 1)
+            if no:
+                get(comp, ovr, no, oval)
+    wall = time.perf_counter() - t0
+    for f in fmus.values():
+        f.terminate()
+        f.freeInstance()
+    return wall, n
+
+
+def _child(name, cycles, fmu_dir):
+    wall, n = _case(name, cycles, fmu_dir)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    print(json.dumps(dict(case=name, wall=wall, steps=n, peak_rss=peak)))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cycles", type=float, default=3.0)
+    ap.add_argument("--fmus", default="fmus")
+    ap.add_argument("--json")
+    ap.add_argument("--only")
+    ap.add_argument("--child")
+    a = ap.parse_args()
+    if a.child:
+        return _child(a.child, a.cycles, a.fmus)
+    from camless_fmu.runner import ensure_fmus
+
+    ensure_fmus(a.fmus)
+    cases = a.only.split(",") if a.only else CASES
+    rows = []
+    for c in cases:
+        p = subprocess.run([sys.executable, __file__, "--child", c, "--cycles", str(a.cycles), "--fmus", a.fmus],
+                           capture_output=True, text=True, env=dict(os.environ))
+        line = [x for x in p.stdout.splitlines() if x.startswith("{")]
+        if p.returncode != 0 or not line:
+            rows.append(dict(case=c, error=(p.stderr.strip().splitlines() or ["failed"])[-1]))
+            continue
+        rows.append(json.loads(line[-1]))
+    ref = next((r["wall"] for r in rows if r.get("case") == "master-gs" and "wall" in r), None)
+    print(f"{a.cycles:g} engine cycles at 8000 rpm, communication step 20 us, one core")
+    print(f"| case | wall [s] | us/step | real-time factor | peak memory [MB] | wall / master-gs |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        if "error" in r:
+            print(f"| {r['case']} | failed: {r['error']} | | | | |")
+            continue
+        sim = r["steps"] * H
+        r.update(us_per_step=1e6 * r["wall"] / r["steps"], rtf=sim / r["wall"],
+                 ratio=(r["wall"] / ref) if ref else None)
+        print(f"| {r['case']} | {r['wall']:.2f} | {r['us_per_step']:.1f} | {r['rtf']:.3f} | "
+              f"{r['peak_rss'] / 1e6:.0f} | {r['ratio']:.2f} |" if ref else "")
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
