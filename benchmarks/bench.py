@@ -4,7 +4,7 @@
 
 Each case runs in its own process (so that its peak memory is its own) and reports wall time,
 microseconds per communication step, real-time factor (simulated / wall time) and peak resident
-memory; the last column is the wall time relative to this project's master (Gauss-Seidel), so the
+memory; the last column is the loop time relative to this project's master (Gauss-Seidel), so the
 table holds on a noisy machine. Cases:
 
 * ``master-gs``, ``master-jacobi``: camless_fmu.master.Master on fmpy's FMU2Slave;
@@ -44,14 +44,15 @@ def _case(name, cycles, fmu_dir):
         m = Master([FmuSlave(c.name, c.source) for c in system.components], conns,
                    scheme="gauss-seidel" if name == "master-gs" else "jacobi")
         t0 = time.perf_counter()
-        m.run(stop, record=["hydraulic.x_v"])
-        return time.perf_counter() - t0, n
+        r = m.run(stop, record=["hydraulic.x_v"])
+        return time.perf_counter() - t0, n, r.loop_time
     if name == "monolithic":
         from camless_fmu.monolithic import simulate_monolithic
 
         t0 = time.perf_counter()
         simulate_monolithic(stop_time=stop)
-        return time.perf_counter() - t0, n
+        w = time.perf_counter() - t0
+        return w, n, w
     if name == "bare-fmi":
         return _bare(system, conns, n)
     if name == "fmpy-ssp":
@@ -60,13 +61,13 @@ def _case(name, cycles, fmu_dir):
         ssp = write_ssp(system, Path(tempfile.mkdtemp()) / "a.ssp")
         t0 = time.perf_counter()
         simulate_ssp(str(ssp), stop_time=stop - 0.5 * H, step_size=H)
-        return time.perf_counter() - t0, n
+        return time.perf_counter() - t0, n, None
     if name == "libcosim":
         from camless_fmu.hosts import run_libcosim
 
         t0 = time.perf_counter()
-        run_libcosim(system, stop, record=["hydraulic.x_v"])
-        return time.perf_counter() - t0, n
+        r = run_libcosim(system, stop, record=["hydraulic.x_v"])
+        return time.perf_counter() - t0, n, r.wall_time
     raise ValueError(name)
 
 
@@ -74,8 +75,7 @@ def _bare(system, conns, n):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
-    from camless_fmu.master import Master, PythonSlave  # noqa: F401 - order only
-
+    t_setup = time.perf_counter()
     order = [c.name for c in system.components]
     fmus, md = {}, {}
     for c in system.components:
@@ -111,17 +111,18 @@ def _bare(system, conns, n):
             step(comp, t, H, 1)
             if no:
                 get(comp, ovr, no, oval)
-    wall = time.perf_counter() - t0
+    loop = time.perf_counter() - t0
     for f in fmus.values():
         f.terminate()
         f.freeInstance()
-    return wall, n
+    return time.perf_counter() - t_setup, n, loop
 
 
 def _child(name, cycles, fmu_dir):
-    wall, n = _case(name, cycles, fmu_dir)
+    wall, n, loop = _case(name, cycles, fmu_dir)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    print(json.dumps(dict(case=name, wall=wall, steps=n, peak_rss=peak)))
+    print(json.dumps(dict(case=name, wall=wall, loop=loop, steps=n, peak_rss=peak)), flush=True)
+    os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes
 
 
 def main():
@@ -147,19 +148,22 @@ def main():
             rows.append(dict(case=c, error=(p.stderr.strip().splitlines() or ["failed"])[-1]))
             continue
         rows.append(json.loads(line[-1]))
-    ref = next((r["wall"] for r in rows if r.get("case") == "master-gs" and "wall" in r), None)
-    print(f"{a.cycles:g} engine cycles at 8000 rpm, communication step 20 us, one core")
-    print(f"| case | wall [s] | us/step | real-time factor | peak memory [MB] | wall / master-gs |")
-    print("|---|---|---|---|---|---|")
+    ref = next((r["loop"] for r in rows if r.get("case") == "master-gs" and r.get("loop")), None)
+    print(f"{a.cycles:g} engine cycles at 8000 rpm, communication step 20 us, one core; 'loop' is the stepping "
+          "loop alone, 'total' includes loading and initializing the FMUs")
+    print("| case | total [s] | loop [s] | us/step (loop) | real-time factor (loop) | peak memory [MB] | loop / master-gs |")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         if "error" in r:
-            print(f"| {r['case']} | failed: {r['error']} | | | | |")
+            print(f"| {r['case']} | failed: {r['error']} | | | | | |")
             continue
         sim = r["steps"] * H
-        r.update(us_per_step=1e6 * r["wall"] / r["steps"], rtf=sim / r["wall"],
-                 ratio=(r["wall"] / ref) if ref else None)
-        print(f"| {r['case']} | {r['wall']:.2f} | {r['us_per_step']:.1f} | {r['rtf']:.3f} | "
-              f"{r['peak_rss'] / 1e6:.0f} | {r['ratio']:.2f} |" if ref else "")
+        t = r["loop"] if r.get("loop") else r["wall"]
+        r.update(us_per_step=1e6 * t / r["steps"], rtf=sim / t, ratio=(t / ref) if ref else None)
+        loop = f"{r['loop']:.2f}" if r.get("loop") else "(total)"
+        ratio = f"{r['ratio']:.2f}" if r["ratio"] else ""
+        print(f"| {r['case']} | {r['wall']:.2f} | {loop} | {r['us_per_step']:.1f} | {r['rtf']:.3f} | "
+              f"{r['peak_rss'] / 1e6:.0f} | {ratio} |")
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=2))
 

@@ -69,4 +69,9 @@ def main():
 
 
 if __name__ == "__main__":
+    import os
+    import sys
+
     main()
+    sys.stdout.flush()
+    os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes

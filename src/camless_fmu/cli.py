@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -201,6 +202,7 @@ def build_parser():
 
 
 def main(argv=None) -> int:
+    """Entry point of ``camless-fmu``; returns the exit code (see :func:`console`)."""
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
@@ -219,5 +221,18 @@ def main(argv=None) -> int:
         return 1
 
 
+def console():
+    """The console script: run, then leave without finalizing the interpreter.
+
+    pythonfmu 0.7's binaries, once loaded, now and then corrupt the heap while the interpreter
+    finalizes, which would turn a successful run into an abort. All output is flushed first.
+    """
+    rc = main()
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

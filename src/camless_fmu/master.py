@@ -37,6 +37,7 @@ __all__ = ["Master", "FmuSlave", "PythonSlave", "Result", "Checkpoint", "CoSimul
            "AlgebraicLoopError", "MasterError", "STATUS"]
 
 log = logging.getLogger("camless_fmu.master")
+_CALLBACKS_ALIVE = []
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
 
@@ -83,6 +84,7 @@ class Result:
     steps_done: int = 0
     order: list = field(default_factory=list)
     checkpoint: Checkpoint | None = None
+    loop_time: float = 0.0          # wall time of the stepping loop alone [s]
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.signals[name]
@@ -527,6 +529,8 @@ class Master:
         except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
             pass
         self._callbacks = cb
+        # an FMU may log after its master is gone: the callback must outlive every master
+        _CALLBACKS_ALIVE.append(cb)
         return cb
 
     # -- run ---------------------------------------------------------------------------------
@@ -556,6 +560,8 @@ class Master:
         return [buf[src][i] for src, i in self._src[name]]
 
     def _fail(self, s, t, status, result):
+        if hasattr(s, "_status"):
+            s._status(status)
         msgs = s.messages()
         text = "; ".join(dict.fromkeys(m for _, m in msgs[-5:])) or "no message"
         raise CoSimulationError(f"{s.name} returned {STATUS[status]} in fmi2DoStep at t = {t:.9g} s: {text}",
@@ -661,6 +667,7 @@ class Master:
             order = [self.by_name[x] for x in self.order]
             slaves = self.slaves
             jacobi = self.scheme == "jacobi"
+            loop_start = _time.perf_counter()
             srcs = {s.name: self._src[s.name] for s in slaves}
             has_in = {s.name: bool(self._in[s.name]) for s in slaves}
             for k in range(k0, n):
@@ -701,6 +708,7 @@ class Master:
                     bar.update(1)
             if bar is not None:
                 bar.close()
+            result.loop_time = _time.perf_counter() - loop_start
             return finish(rows, "complete")
         except KeyboardInterrupt:
             return finish(rows, "interrupted", f"interrupted after {steps_done} of {n} steps")
