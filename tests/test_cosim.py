@@ -44,8 +44,9 @@ def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir)
         r = run_system(default_system(fmu_dir), step=h)
         k = int(round(20e-6 / h))
         errs[h] = np.abs(r["hydraulic.x_v"][::k] - ref["x_v"]).max() / LIFT
-    # measured: 0.56 %, 0.63 %, 0.53 % of the lift (docs/results.md); the 2 us exchange gives 0.12 %
-    assert max(errs.values()) < 0.0075
+    # measured: 0.28 %, 0.15 %, 0.05 % of the lift (docs/results.md)
+    assert errs[20e-6] < 0.005
+    assert errs[20e-6] > errs[10e-6] > errs[5e-6]
 
 
 def _fmpy_parameter_set(system):

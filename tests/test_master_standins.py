@@ -175,3 +175,37 @@ def test_bad_step_and_stop():
         Master([Source("s")], [], step=0.0)
     with pytest.raises(MasterError, match="whole number"):
         Master([Source("s")], [], step=0.1).run(0.25)
+
+
+class StatusSlave(PythonSlave):
+    """Returns the status ``code`` from fmi2DoStep at t = 0.2 s."""
+    inputs = {"u": "m"}
+    outputs = {"y": "m"}
+    out_deps = {"y": []}
+    code = 0
+
+    def do_step(self, t, h):
+        if abs(t - 0.2) < 1e-9:
+            self._messages.append(("x", f"status {self.code} at t = {t}"))
+            return self.code
+        return super().do_step(t, h)
+
+
+@pytest.mark.parametrize("code,label", [(1, "warning"), (2, "discard"), (3, "error"), (4, "fatal")])
+def test_fmu_status_per_the_standard(code, label, caplog):
+    cls = type("S", (StatusSlave,), {"code": code})
+    terminated = []
+    cls.terminate = lambda self: terminated.append(self.name)
+    m = Master([Source("src"), cls("s")], [("src", "y", "s", "u")], step=0.1)
+    if code == 1:
+        with caplog.at_level("WARNING", logger="camless_fmu.master"):
+            r = m.run(0.5, record=["s.y"])
+        assert r.status == "complete" and len(r.time) == 6          # a warning is logged, the run goes on
+        assert any("warning" in rec.message and "s" in rec.message for rec in caplog.records)
+        return
+    with pytest.raises(CoSimulationError) as e:
+        m.run(0.5, record=["s.y"])
+    err = e.value
+    assert err.status == label and err.component == "s" and err.time == pytest.approx(0.2)
+    assert f"status {code} at t = 0.2" in str(err) and len(err.result.time) == 3
+    assert terminated == ["src"] or "s" not in terminated             # the failing FMU is not terminated
