@@ -151,6 +151,19 @@ def cmd_export_ssp(a):
     return 0
 
 
+def cmd_sweep(a):
+    from .sweep import parse_grid, run_sweep
+
+    grid = parse_grid(a.grid)
+    rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
+                     progress=not a.no_progress, cycles=a.cycles, scheme=a.scheme, controller=a.controller)
+    failed = [r for r in rows if r.get("status") != "complete"]
+    print(f"{len(rows)} points, {len(failed)} failed; table {Path(a.out) / 'sweep.csv'}")
+    for r in failed:
+        print(f"  failed: {r}")
+    return 0
+
+
 def cmd_report(a):
     from .reports import run_report
 
@@ -193,6 +206,18 @@ def build_parser():
     e.add_argument("-o", "--output")
     e.add_argument("--fmus", default="fmus")
     e.set_defaults(func=cmd_export_ssp)
+    sw = sub.add_parser("sweep", help="run a parameter grid on Dask (worker processes)")
+    sw.add_argument("grid", nargs="+", metavar="COMPONENT.PARAM=V1,V2,...|A:B:Nlog",
+                    help="e.g. lift.rpm=6000,7000,8000 controller.eta_outer=1e3:1e5:5log")
+    sw.add_argument("--out", default="results/sweep")
+    sw.add_argument("--fmus", default="fmus")
+    sw.add_argument("--workers", type=int, default=2)
+    sw.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
+    sw.add_argument("--cycles", type=float, default=1.0)
+    sw.add_argument("--scheme", choices=["jacobi", "gauss-seidel"], default="gauss-seidel")
+    sw.add_argument("--controller", default="CascadeController")
+    sw.add_argument("--no-progress", action="store_true")
+    sw.set_defaults(func=cmd_sweep)
     rp = sub.add_parser("report", help="measure the paper's figures and claims (writes docs/results/)")
     rp.add_argument("name", choices=["controllers", "faults", "force", "eta", "error-models", "coupling", "loops", "all"])
     rp.add_argument("--out", default="docs/results")
@@ -206,6 +231,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    if not args.verbose:
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     try:
         return args.func(args)
     except KeyboardInterrupt:
