@@ -42,3 +42,105 @@ def test_any_scenario_runs_through_libcosim(fmu_dir, tmp_path):
     assert out.result.status == "complete"
     assert (out.folder / "position.png").exists()
     assert out.metrics["lift"] > 0.9 * LIFT
+
+
+# -- a plain C importer -----------------------------------------------------------------------------
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+C_SOURCE = Path(__file__).parent / "c" / "fmi2_importer.c"
+LIBPYTHON = os.path.join(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY"))
+
+CASES = {   # FMU: (input, value, outputs)
+    "PiezoElectrical": ("V_in", 80.0, ["V_z", "i", "dx_p"]),
+    "MechanicalServoValve": ("dx_p", 30e-6, ["x_p", "x_sk", "F_z"]),
+    "HydraulicValvePlant": ("x_sk", 0.45e-3, ["x_v", "v_v", "p"]),
+    "ValveLiftProfile": (None, 0.0, ["x_v_ref", "v_v_ref", "crank_angle"]),
+    "CascadeController": ("x_v_ref", 1e-3, ["V_in", "x_sk_ref", "s_outer"]),
+    "PIDCascadeController": ("x_v_ref", 1e-3, ["V_in", "x_sk_ref"]),
+    "PositionSensor": ("x_v_true", 2e-3, ["x_v"]),
+}
+
+
+@pytest.fixture(scope="module")
+def importer(tmp_path_factory):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    exe = tmp_path_factory.mktemp("c") / "fmi2_importer"
+    subprocess.run([cc, "-O2", "-Wall", "-Werror", "-o", str(exe), str(C_SOURCE), "-ldl"], check=True)
+    return exe
+
+
+def _fmpy_reference(path, inp, value, outs, n, h):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="ref")
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    rows = []
+    for k in range(n):
+        if inp:
+            f.setReal([vr[inp]], [value])
+        f.doStep(k * h, h)
+        rows.append([(k + 1) * h] + f.getReal([vr[o] for o in outs]))
+    f.terminate()
+    f.freeInstance()
+    return np.array(rows), md, vr
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_each_fmu_in_a_plain_c_importer(fmu_dir, tmp_path, importer, name):
+    inp, value, outs = CASES[name]
+    path = str(fmu_dir / f"{name}.fmu")
+    n, h = 60, 20e-6
+    ref, md, vr = _fmpy_reference(path, inp, value, outs, n, h)
+    unzip = tmp_path / "fmu"
+    with zipfile.ZipFile(path) as z:
+        z.extractall(unzip)
+    env = dict(os.environ, LD_PRELOAD=LIBPYTHON)     # the host provides libpython (import guide)
+    p = subprocess.run([str(importer), str(unzip), md.coSimulation.modelIdentifier, md.guid, repr(h), str(n),
+                        str(vr[inp]) if inp else "-1", repr(value)] + [str(vr[o]) for o in outs],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = p.stdout.strip().splitlines()
+    assert lines[-1] == "state-roundtrip ok"
+    got = np.array([[float(x) for x in line.split(",")] for line in lines[:-1]])
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-300)
+
+
+def test_fmu_runs_copied_away_from_the_source_tree(fmu_dir, tmp_path):
+    """An FMU copied elsewhere runs with the same Python and its dependencies, without this
+    project importable: its own copy of camless_fmu in resources/ is used."""
+    fmu = tmp_path / "away" / "MechanicalServoValve.fmu"
+    fmu.parent.mkdir()
+    shutil.copy(fmu_dir / "MechanicalServoValve.fmu", fmu)
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, importlib.util\n"
+        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n"
+        f"sys.path[:] = [p for p in sys.path if not p.startswith({str(Path(__file__).resolve().parents[1])!r})]\n"
+        "assert importlib.util.find_spec('camless_fmu') is None, 'project still importable'\n"
+        "import fmpy, numpy as np\n"
+        "sig = np.array([(0.0, 30e-6), (1.0, 30e-6)], dtype=[('time', float), ('dx_p', float)])\n"
+        "r = fmpy.simulate_fmu(sys.argv[1], stop_time=2e-3, output_interval=20e-6, input=sig, output=['x_p'])\n"
+        "import camless_fmu\n"
+        "print(camless_fmu.__file__)\n"
+        "print(repr(float(r['x_p'][-1])))\n")
+    p = subprocess.run([sys.executable, "-I", str(script), str(fmu)], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    where, x = p.stdout.strip().splitlines()[-2:]
+    assert "/resources/camless_fmu/" in where
+    assert float(x) == pytest.approx(5.1e7 * 30e-6 / 5.4e7, rel=1e-6)
