@@ -144,3 +144,23 @@ def test_fmu_runs_copied_away_from_the_source_tree(fmu_dir, tmp_path):
     where, x = p.stdout.strip().splitlines()[-2:]
     assert "/resources/camless_fmu/" in where
     assert float(x) == pytest.approx(5.1e7 * 30e-6 / 5.4e7, rel=1e-6)
+
+
+def test_fmu_refuses_to_run_with_other_code_loaded(fmu_dir, tmp_path, runner):
+    """All pythonfmu FMUs of a process share the camless_fmu loaded first; an FMU built with other
+    variables detects it and refuses to step instead of reading the wrong value references."""
+    src = fmu_dir / "PositionSensor.fmu"
+    bad = tmp_path / "PositionSensor.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'name="noise_rms"', b'name="noise_sigma"')
+            zout.writestr(item, data)
+    r = runner(str(bad))
+    r.init_done()
+    from fmpy.fmi1 import FMICallException
+
+    with pytest.raises(FMICallException):
+        r.step(20e-6)
+    assert any("does not match the variables" in m for _, m in r.messages)
