@@ -135,9 +135,10 @@ def test_fmu_runs_copied_away_from_the_source_tree(fmu_dir, tmp_path):
         "import fmpy, numpy as np\n"
         "sig = np.array([(0.0, 30e-6), (1.0, 30e-6)], dtype=[('time', float), ('dx_p', float)])\n"
         "r = fmpy.simulate_fmu(sys.argv[1], stop_time=2e-3, output_interval=20e-6, input=sig, output=['x_p'])\n"
-        "import camless_fmu\n"
+        "import camless_fmu, os\n"
         "print(camless_fmu.__file__)\n"
-        "print(repr(float(r['x_p'][-1])))\n")
+        "print(repr(float(r['x_p'][-1])), flush=True)\n"
+        "os._exit(0)  # pythonfmu binaries may abort the interpreter's finalization (import guide)\n")
     p = subprocess.run([sys.executable, "-I", str(script), str(fmu)], capture_output=True, text=True,
                        cwd=tmp_path, timeout=120)
     assert p.returncode == 0, p.stderr[-2000:]

@@ -559,6 +559,14 @@ class Master:
     def _inputs_for(self, name, buf):
         return [buf[src][i] for src, i in self._src[name]]
 
+    def _status_after_step(self, s, t, st, finish, rows):
+        """fmi2Warning: log and go on (returns None); discard, error, fatal: raise with the results."""
+        if st > 1:
+            self._failed_slave = s
+            self._fail(s, t, st, finish(rows, "failed"))
+        log.warning("%s: warning in fmi2DoStep at t = %.9g s: %s", s.name, t, s.messages()[-1:])
+        return None
+
     def _fail(self, s, t, status, result):
         if hasattr(s, "_status"):
             s._status(status)
@@ -679,10 +687,7 @@ class Master:
                             s.set_inputs(new_in[s.name])
                         st = s.do_step(t, h)
                         if st:
-                            if st > 1:
-                                failed = s
-                                self._fail(s, t, st, finish(rows, "failed"))
-                            log.warning("%s: warning in fmi2DoStep at t = %.9g s: %s", s.name, t, s.messages()[-1:])
+                            failed = self._status_after_step(s, t, st, finish, rows)
                     for s in slaves:
                         buf[s.name] = s.get_outputs()
                 else:
@@ -691,10 +696,7 @@ class Master:
                             s.set_inputs([buf[a][i] for a, i in srcs[s.name]])
                         st = s.do_step(t, h)
                         if st:
-                            if st > 1:
-                                failed = s
-                                self._fail(s, t, st, finish(rows, "failed"))
-                            log.warning("%s: warning in fmi2DoStep at t = %.9g s: %s", s.name, t, s.messages()[-1:])
+                            failed = self._status_after_step(s, t, st, finish, rows)
                         buf[s.name] = s.get_outputs()
                 steps_done = k + 1
                 if (steps_done - k0) % record_every == 0:
@@ -719,6 +721,8 @@ class Master:
                 e.result.message = str(e)
             raise
         finally:
+            failed = failed or getattr(self, "_failed_slave", None)
+            self._failed_slave = None
             for s in started:
                 try:
                     if s is not failed:
