@@ -165,3 +165,30 @@ def test_fmu_refuses_to_run_with_other_code_loaded(fmu_dir, tmp_path, runner):
     with pytest.raises(FMICallException):
         r.step(20e-6)
     assert any("does not match the variables" in m for _, m in r.messages)
+
+
+# -- the whole actuator as one FMU -------------------------------------------------------------------
+def test_container_fmu_validates_and_steps_like_the_master(fmu_dir, tmp_path):
+    import json
+
+    import fmpy
+    import fmpy.validation
+
+    from camless_fmu.cli import main as cli
+
+    out = tmp_path / "CamlessActuator.fmu"
+    assert cli(["build-container", "--fmus", str(fmu_dir), "-o", str(out)]) == 0
+    assert fmpy.validation.validate_fmu(str(out)) == []
+    with zipfile.ZipFile(out) as z:
+        conf = json.loads(z.read("resources/container.json"))
+    assert {c["variableType"] for c in conf["connections"]} == {"Float64"}      # workaround 1
+    md = fmpy.read_model_description(str(out))
+    assert md.modelVariables[0].name == "time" and md.modelVariables[0].valueReference == 0   # workaround 2
+    assert len(md.outputs) == len(md.modelVariables) - 1                          # workaround 3
+    r = fmpy.simulate_fmu(str(out), stop_time=0.015, step_size=20e-6, output_interval=20e-6)
+    np.testing.assert_allclose(r["time"], np.arange(751) * 20e-6, atol=1e-12)
+    ours = simulate_system(default_system(fmu_dir), scheme="jacobi",
+                           record=["hydraulic.x_v", "controller.V_in", "servo.F_load"])
+    # the container steps its FMUs Jacobi-wise at 20 us: the master's Jacobi trajectory (measured: identical)
+    for k in ("hydraulic.x_v", "controller.V_in", "servo.F_load"):
+        np.testing.assert_allclose(r[k], ours[k], rtol=0, atol=1e-9 * max(1.0, np.abs(ours[k]).max()))

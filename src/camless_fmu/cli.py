@@ -33,6 +33,17 @@ def cmd_build(a):
     return 0
 
 
+def cmd_build_container(a):
+    from .container import build_container
+    from .runner import ensure_fmus
+    from .system import default_system
+
+    ensure_fmus(a.fmus)
+    out = build_container(default_system(a.fmus, controller=a.controller), a.output)
+    print(out)
+    return 0
+
+
 def cmd_run(a):
     from .runner import run_scenario
     from .scenario import find_scenario, load_scenario
@@ -178,6 +189,11 @@ def build_parser():
     b = sub.add_parser("build", help="build the six FMUs")
     b.add_argument("--dest", default="fmus")
     b.set_defaults(func=cmd_build)
+    bc = sub.add_parser("build-container", help="the whole actuator as one FMU (fmpy's container FMU)")
+    bc.add_argument("-o", "--output", default="fmus/CamlessActuator.fmu")
+    bc.add_argument("--fmus", default="fmus")
+    bc.add_argument("--controller", default="CascadeController")
+    bc.set_defaults(func=cmd_build_container)
     r = sub.add_parser("run", help="run a scenario (default: exhaust valve at 8000 rpm)")
     r.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
     r.add_argument("--out", default="results", help="folder for the result folders")
