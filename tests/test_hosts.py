@@ -192,3 +192,14 @@ def test_container_fmu_validates_and_steps_like_the_master(fmu_dir, tmp_path):
     # the container steps its FMUs Jacobi-wise at 20 us: the master's Jacobi trajectory (measured: identical)
     for k in ("hydraulic.x_v", "controller.V_in", "servo.F_load"):
         np.testing.assert_allclose(r[k], ours[k], rtol=0, atol=1e-9 * max(1.0, np.abs(ours[k]).max()))
+
+
+def test_import_guide_commands(fmu_dir, tmp_path):
+    """The commands of docs/import-guide.md, as a user types them."""
+    env = dict(os.environ)
+    p = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(fmu_dir / "CascadeController.fmu")],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0 and "No problems found" in p.stdout
+    p = subprocess.run([sys.executable, "-c", "import sysconfig, os; print(os.path.join(sysconfig.get_config_var("
+                        "'LIBDIR'), sysconfig.get_config_var('LDLIBRARY')))"], capture_output=True, text=True)
+    assert os.path.exists(p.stdout.strip())
