@@ -27,18 +27,26 @@ Inner loop (piezo/servo mechanics, eqs. 16-22 corrected): x = [x_p, v_p]::
     A_n = [[0, 1], [-c_n/a_n, -b_n/a_n]],  B_n = [0, K_x b / a_n],  u = V_in,  c = a (-1)^q / b
 
 with the hysteresis bounds of eqs. (11)-(13), dx_p = -a + b V_in while the voltage rises (lower
-branch, q = 1) and dx_p = a + b V_in while it falls (upper branch, q = 2); the branch follows
-the direction of the desired piezo motion. (The paper's a(-1)^q / (3 K_x b) carries a stray
-factor 3 and a K_x that belongs to B_n.)
+branch, q = 1) and dx_p = a + b V_in while it falls (upper branch, q = 2). The law gives the
+P-layer voltage u it needs and V_in = u - (-1)^q a/b; the branch is decided from u against a play
+operator of width 2 a/b run on the applied voltages (the band's actual state), with a deadband.
+An integral term kappa int(e) is added to the inner surface. (The paper's a(-1)^q / (3 K_x b)
+carries a stray factor 3 and a K_x that belongs to B_n.)
 
-Outer loop (valve): x = [x_v, v_v], tracking the position (Fig. 10) and not only the velocity.
-With the hydraulic lag T_H neglected (p follows V_H b_m), the linear model of Fig. 7 gives::
+Outer loop (valve): x = [x_v, v_v, a_v], tracking the position (Fig. 10), with the third-order
+surface s = lambda^2 e_x + 2 lambda e_v + e_a, relative degree one to the flow through the model
+of Fig. 7 with the force terms (eq. 55 extended)::
 
-    T_M v' = d_m Q_th - c_m v - V_M F_gas
+    a_m a_v' + b_m a_v + c_m v_v = d_m Q_th - V_M (F_gas + T_H dF_gas/dt)
 
-(d_m, c_m of eqs. 52-53), so A_m = [[0, 1], [0, -c_m/T_M]], B_m = [0, d_m/T_M],
-c = -V_M F_gas / d_m with the modelled gas force as feed-forward. The neglected lag and every
-model mismatch make the cancellation error Delta of eq. (37).
+so A and B of the law come from (a_m, b_m, c_m, d_m) of eqs. (50)-(53) and the modelled gas force
+is fed forward. The acceleration a_v is the backward difference of the measured velocity (or,
+optionally, from an observer of (v, p) on the same model). The inversion block gives the servo
+and piezo references; only the feed-forward part of the flow (the law along the reference) is
+differenced for the inner reference's velocity and acceleration. Dwell (reference at rest, valve
+seated): a small closing opening holds the valve; landing: a valve still open is set down at a
+set speed. Every model mismatch and the neglected dynamics are the cancellation error Delta of
+eq. (37). See docs/model.md, section 5, for the derivation and the deviations from the paper.
 """
 
 from __future__ import annotations

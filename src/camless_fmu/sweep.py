@@ -97,8 +97,10 @@ def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: 
     if scheduler:
         client = Client(scheduler)
     else:
+        import logging
+
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=None, silence_logs=logging.WARNING)
         client = Client(cluster)
     t0 = _time.perf_counter()
     rows = []
