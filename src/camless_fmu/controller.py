@@ -159,6 +159,17 @@ class _Sampled:
             return u
         return u - (-1) ** self.q * Vh
 
+    def _drive(self, u: float) -> float:
+        """The output stage of both laws: hysteresis switching, voltage limits, sample count."""
+        p = self.p
+        V = self._compensate(u)
+        V_sat = min(max(V, p.V_min), p.V_max)
+        self._track_play(V_sat)
+        self.saturated = V_sat != V
+        self.V_in = V_sat
+        self.k += 1
+        return V_sat
+
     def _track_play(self, V: float):
         """Move the modelled band with the voltage actually applied (after saturation)."""
         Vh = self.m.a_hyst / self.m.b_hyst
@@ -356,14 +367,8 @@ class CascadeController(_Sampled):
         gb_i = m.K_x * m.b_hyst / m.a_n
         GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
         V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(p.eta_inner) * s_i) / gb_i
-        V = self._compensate(V)
         self.s_inner = s_i
-        V_sat = min(max(V, p.V_min), p.V_max)
-        self._track_play(V_sat)
-        self.saturated = V_sat != V
-        self.V_in = V_sat
-        self.k += 1
-        return V_sat
+        return self._drive(V)
 
 
 class PIDCascadeController(_Sampled):
@@ -437,11 +442,5 @@ class PIDCascadeController(_Sampled):
         # c_n x + b_n x' = K_x (b V + (-1)^q a).
         dx_cmd = p.kp_inner * e_p + p.ki_inner * self.i_inner + p.kd_inner * (v_ref - v_p)
         V = (m.c_n * (x_ref + dx_cmd) + m.b_n * v_ref) / (m.K_x * m.b_hyst)
-        V = self._compensate(V)
         self.s_inner = e_p
-        V_sat = min(max(V, p.V_min), p.V_max)
-        self._track_play(V_sat)
-        self.saturated = V_sat != V
-        self.V_in = V_sat
-        self.k += 1
-        return V_sat
+        return self._drive(V)

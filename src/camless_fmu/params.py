@@ -238,10 +238,30 @@ class LiftProfileParams(_Checked):
 
 
 @dataclass(frozen=True)
-class ControllerParams(_Checked):
-    """Discrete cascade of two Lyapunov (sliding-surface) laws, eqs. (23)-(42) and (62)."""
+class _DriveParams(_Checked):
+    """Fields shared by both controllers: sampling, the drive stage, the dwell and the landing."""
 
     Ts: float = P(20e-6, "s", 0, 1e-2, "sampling time", "paper", lo_open=True)
+    hysteresis_compensation: bool = P(True, "", 0, 1, "switching term a(-1)^q / b on or off", kind="bool")
+    branch_deadband: float = P(0.2, "", 0, 10, "reversal of the demanded P-layer voltage, in units of a/b, that flips q")
+    gas_feedforward: bool = P(True, "", 0, 1, "feed forward the modelled gas force", kind="bool")
+    hold_opening: float = P(0.005e-3, "m", 0, 1e-2,
+                            "closing servo opening commanded while the reference rests at zero lift "
+                            "(holds the valve on its seat)")
+    seat_band: float = P(2e-6, "m", 0, 1e-3, "valve lift below which a resting valve counts as seated")
+    landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
+    V_min: float = P(0.0, "V", -1000, 1000, "lower drive voltage limit")
+    V_max: float = P(150.0, "V", -1000, 1000, "upper drive voltage limit")
+
+    def _check(self):
+        if self.V_max <= self.V_min:
+            raise ParameterError(f"{type(self).__name__}: V_max = {self.V_max} V must exceed V_min = {self.V_min} V")
+
+
+@dataclass(frozen=True)
+class ControllerParams(_DriveParams):
+    """Discrete cascade of two Lyapunov (sliding-surface) laws, eqs. (23)-(42) and (62)."""
+
     method: int = P(0, "", 0, 1, "discretisation: 0 Backward Euler, 1 Forward Euler", kind="int")
     eta_outer: float = P(1.0e4, "1/s", 0, 1e9, "eta of the outer (valve) law", lo_open=True)
     lambda_outer: float = P(6.0e3, "1/s", 0, 1e9, "lambda of the outer sliding surface", lo_open=True)
@@ -254,48 +274,22 @@ class ControllerParams(_Checked):
     omega_observer: float = P(1.0e4, "rad/s", 0, 1e6, "poles of the (velocity, pressure) observer", lo_open=True)
     observer_flow: int = P(1, "", 0, 1, "flow driving the observer: 0 the commanded Q_th, 1 the measured servo position",
                            kind="int")
-    hysteresis_compensation: bool = P(True, "", 0, 1, "switching term a(-1)^q / b on or off", kind="bool")
-    branch_deadband: float = P(0.2, "", 0, 10, "reversal of the demanded P-layer voltage, in units of a/b, that flips q")
     inner_accel_ff: float = P(1.0, "", 0, 1, "weight of the differenced reference acceleration in the inner law")
-    gas_feedforward: bool = P(True, "", 0, 1, "feed forward the modelled gas force", kind="bool")
-    hold_opening: float = P(0.005e-3, "m", 0, 1e-2,
-                            "closing servo opening commanded while the reference rests at zero lift "
-                            "(holds the valve on its seat)")
-    seat_band: float = P(2e-6, "m", 0, 1e-3, "valve lift below which a resting valve counts as seated")
-    landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
-    V_min: float = P(0.0, "V", -1000, 1000, "lower drive voltage limit")
-    V_max: float = P(150.0, "V", -1000, 1000, "upper drive voltage limit")
-
-    def _check(self):
-        if self.V_max <= self.V_min:
-            raise ParameterError(f"ControllerParams: V_max = {self.V_max} V must exceed V_min = {self.V_min} V")
 
 
 @dataclass(frozen=True)
-class PIDParams(_Checked):
+class PIDParams(_DriveParams):
     """PID-PID cascade with feed-forward, the structure named in the paper's introduction."""
 
-    Ts: float = P(20e-6, "s", 0, 1e-2, "sampling time", "paper", lo_open=True)
     kp_outer: float = P(3.0e3, "1/s", 0, 1e9, "outer P gain: velocity command per position error")
     ki_outer: float = P(0.0, "1/s2", 0, 1e12, "outer I gain")
     kd_outer: float = P(0.3, "", 0, 1e6, "outer D gain on the velocity error")
     kp_inner: float = P(1.0, "", 0, 1e6, "inner P gain: extra free stroke per piezo position error")
     ki_inner: float = P(200.0, "1/s", 0, 1e9, "inner I gain")
     kd_inner: float = P(0.0, "s", 0, 1e3, "inner D gain")
-    hysteresis_compensation: bool = P(True, "", 0, 1, "switching feed-forward a(-1)^q / b", kind="bool")
-    branch_deadband: float = P(0.2, "", 0, 10, "reversal of the demanded P-layer voltage, in units of a/b, that flips q")
-    gas_feedforward: bool = P(True, "", 0, 1, "feed forward the modelled gas force", kind="bool")
-    hold_opening: float = P(0.03e-3, "m", 0, 1e-2,
+    hold_opening: float = P(0.03e-3, "m", 0, 1e-2,  # the PID inner loop needs more margin
                             "closing servo opening commanded while the reference rests at zero lift "
                             "(holds the valve on its seat)")
-    seat_band: float = P(2e-6, "m", 0, 1e-3, "valve lift below which a resting valve counts as seated")
-    landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
-    V_min: float = P(0.0, "V", -1000, 1000, "lower drive voltage limit")
-    V_max: float = P(150.0, "V", -1000, 1000, "upper drive voltage limit")
-
-    def _check(self):
-        if self.V_max <= self.V_min:
-            raise ParameterError(f"PIDParams: V_max = {self.V_max} V must exceed V_min = {self.V_min} V")
 
 
 def describe(record_type) -> list[dict]:
