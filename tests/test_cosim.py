@@ -245,6 +245,9 @@ def test_cli_run_default_writes_the_result_folder(fmu_dir, tmp_path, monkeypatch
     header = (folder / "signals.csv").read_text().splitlines()[0]
     assert header.startswith('"time","lift.x_v_ref"')
     assert not (folder / "INCOMPLETE").exists()
+    (folder / "position.png").unlink()
+    assert cli(["plot", str(folder)]) == 0                  # redraws the plots from the folder
+    assert (folder / "position.png").exists()
 
 
 def test_failed_run_keeps_what_it_computed(fmu_dir, tmp_path, capsys):
