@@ -267,3 +267,24 @@ def test_several_instances_and_reset(fmu, runner):
     a.f.enterInitializationMode()
     a.f.exitInitializationMode()
     assert a.get("x_p") == 0.0
+
+
+@pytest.mark.parametrize("name", NAMES + ["PositionSensor"])
+def test_two_instances_and_reset_of_every_fmu(fmu, runner, name):
+    a = runner(fmu(name), name="a")
+    b = runner(fmu(name), name="b")
+    for r in (a, b):
+        r.init_done()
+    outs = [v.name for v in a.md.modelVariables if v.causality == "output"]
+    for _ in range(20):
+        a.step(20e-6)
+    first = a.get(*outs)
+    b.step(20e-6)                                  # the other instance is independent
+    a.f.reset()
+    a.f.setupExperiment(startTime=0.0)
+    a.f.enterInitializationMode()
+    a.f.exitInitializationMode()
+    a.t = 0.0
+    for _ in range(20):
+        a.step(20e-6)
+    assert a.get(*outs) == first                   # after Reset the same trajectory again
