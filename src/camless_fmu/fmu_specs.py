@@ -20,14 +20,17 @@ from .servo import ServoValve
 __all__ = ["SPECS", "PIEZO", "SERVO", "HYDRAULIC", "LIFT", "CASCADE", "PID", "SENSOR"]
 
 
+def _plant_step(read):
+    """The step of a plant core with two held inputs: ``core.step(u0, u1, h)``, then its outputs."""
+    def step(c, u, t, h):
+        c.step(u[0], u[1], h)
+        return read(c)
+    return step
+
+
 # -- piezo electrical stage ---------------------------------------------------------------------
 def _pz_read(c: PiezoElectrical):
     return [c.V_z, c.i, c.dx_p, c.V_a]
-
-
-def _pz_step(c, u, t, h):
-    c.step(u[0], u[1], h)
-    return _pz_read(c)
 
 
 PIEZO = FmuSpec(
@@ -43,17 +46,12 @@ PIEZO = FmuSpec(
              Port("V_a", "V", "I-layer voltage (hysteresis state)")],
     create=lambda r: PiezoElectrical(r[""]),
     initialize=lambda c, u, t0: c.reset(V_in=u[0], F_z=u[1]),
-    step=_pz_step, read=_pz_read)
+    step=_plant_step(_pz_read), read=_pz_read)
 
 
 # -- mechanical servo valve ---------------------------------------------------------------------
 def _sv_read(c: ServoValve):
     return [c.x, c.v, c.x_sk, c.F_z, c.v_sk, c.F_load]
-
-
-def _sv_step(c, u, t, h):
-    c.step(u[0], u[1], h)
-    return _sv_read(c)
 
 
 SERVO = FmuSpec(
@@ -71,17 +69,12 @@ SERVO = FmuSpec(
              Port("F_load", "N", "hydraulic force as it reaches the piezo, W F_sk", init_depends=("F_sk",))],
     create=lambda r: ServoValve(r[""]),
     initialize=lambda c, u, t0: c.reset(dx_p=u[0], F_sk=u[1]),
-    step=_sv_step, read=_sv_read)
+    step=_plant_step(_sv_read), read=_sv_read)
 
 
 # -- hydraulic valve plant ----------------------------------------------------------------------
 def _hy_read(c: HydraulicPlant):
     return [c.x_v, c.v, c.Q_th, c.F_gas, c.F_sk, c.pressure, 1.0 if c.seated else 0.0, c.v_seat]
-
-
-def _hy_step(c, u, t, h):
-    c.step(u[0], u[1], h)
-    return _hy_read(c)
 
 
 HYDRAULIC = FmuSpec(
@@ -101,7 +94,7 @@ HYDRAULIC = FmuSpec(
              Port("v_seat", "m/s", "speed of the last landing on the seat")],
     create=lambda r: HydraulicPlant(r[""]),
     initialize=lambda c, u, t0: c.reset(x_sk=u[0], F_ext=u[1]),
-    step=_hy_step, read=_hy_read)
+    step=_plant_step(_hy_read), read=_hy_read)
 
 
 # -- lift profile -------------------------------------------------------------------------------
