@@ -21,6 +21,21 @@ def fmu(fmu_dir):
     return lambda name: str(fmu_dir / f"{name}.fmu")
 
 
+def rewrite_zip(src, dest, edit, extra=()):
+    """Copy the archive ``src`` to ``dest``; ``edit(name, data)`` returns the new bytes of a member,
+    or None to leave it out; ``extra`` is (file, name in the archive) pairs to add."""
+    import zipfile
+
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.infolist():
+            data = edit(item.filename, zin.read(item))
+            if data is not None:
+                zout.writestr(item, data)
+        for path, name in extra:
+            zout.write(path, name)
+    return dest
+
+
 class FmuRunner:
     """Minimal fmpy driver for component tests: set inputs, step, read outputs."""
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from camless_fmu.cli import main as cli
+from conftest import rewrite_zip
 from camless_fmu.master import CoSimulationError, FmuSlave, Master
 from camless_fmu.monolithic import ActuatorConfig, simulate_monolithic
 from camless_fmu.runner import run_scenario
@@ -106,17 +107,16 @@ def test_parameters_travel_through_the_ssp(fmu_dir, tmp_path):
 def test_swapping_the_controller_is_one_source_change(fmu_dir, tmp_path):
     ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
     # edit the archive: the controller element's source, and the new FMU beside it
-    swapped = tmp_path / "b.ssp"
-    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(swapped, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "SystemStructure.ssd":
-                text = data.decode()
-                old = 'source="resources/CascadeController.fmu"'
-                assert text.count(old) == 1
-                data = text.replace(old, 'source="resources/PIDCascadeController.fmu"').encode()
-            zout.writestr(item, data)
-        zout.write(fmu_dir / "PIDCascadeController.fmu", "resources/PIDCascadeController.fmu")
+    old = b'source="resources/CascadeController.fmu"'
+
+    def edit(name, data):
+        if name == "SystemStructure.ssd":
+            assert data.count(old) == 1
+            return data.replace(old, b'source="resources/PIDCascadeController.fmu"')
+        return data
+
+    swapped = rewrite_zip(ssp, tmp_path / "b.ssp", edit,
+                          extra=[(fmu_dir / "PIDCascadeController.fmu", "resources/PIDCascadeController.fmu")])
     system = read_ssp(swapped, extract_to=tmp_path / "x")
     assert Path(system.component("controller").source).name == "PIDCascadeController.fmu"
     r = run_system(system)
@@ -168,16 +168,13 @@ def test_unknown_component_or_parameter_in_a_scenario(fmu_dir, tmp_path):
 
 def _edited_ssp(fmu_dir, tmp_path, old, new):
     ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
-    bad = tmp_path / "bad.ssp"
-    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(bad, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "SystemStructure.ssd":
-                text = data.decode()
-                assert old in text
-                data = text.replace(old, new, 1).encode()
-            zout.writestr(item, data)
-    return bad
+    def edit(name, data):
+        if name == "SystemStructure.ssd":
+            assert old.encode() in data
+            return data.replace(old.encode(), new.encode(), 1)
+        return data
+
+    return rewrite_zip(ssp, tmp_path / "bad.ssp", edit)
 
 
 def test_connection_to_a_missing_port(fmu_dir, tmp_path):
@@ -203,17 +200,14 @@ def test_malformed_ssp_files(fmu_dir, tmp_path, damage):
     elif damage == "truncated":
         bad.write_bytes(raw[: len(raw) // 3])
     else:
-        with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(bad, "w") as zout:
-            for item in zin.infolist():
-                data = zin.read(item)
-                if item.filename == "SystemStructure.ssd":
-                    if damage == "no ssd":
-                        continue
-                    if damage == "bad xml":
-                        data = data[:200]
-                if damage == "missing fmu" and item.filename == "resources/PiezoElectrical.fmu":
-                    continue
-                zout.writestr(item, data)
+        def edit(name, data):
+            if name == "SystemStructure.ssd":
+                return None if damage == "no ssd" else (data[:200] if damage == "bad xml" else data)
+            if damage == "missing fmu" and name == "resources/PiezoElectrical.fmu":
+                return None
+            return data
+
+        rewrite_zip(ssp, bad, edit)
     with pytest.raises(SystemError_) as e:
         read_ssp(bad, extract_to=tmp_path / "x")
     assert str(bad) in str(e.value)

@@ -152,12 +152,10 @@ def test_fmu_refuses_to_run_with_other_code_loaded(fmu_dir, tmp_path, runner):
     variables detects it and refuses to step instead of reading the wrong value references."""
     src = fmu_dir / "PositionSensor.fmu"
     bad = tmp_path / "PositionSensor.fmu"
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b'name="noise_rms"', b'name="noise_sigma"')
-            zout.writestr(item, data)
+    from conftest import rewrite_zip
+
+    rewrite_zip(src, bad, lambda name, data: data.replace(b'name="noise_rms"', b'name="noise_sigma"')
+                if name == "modelDescription.xml" else data)
     r = runner(str(bad))
     r.init_done()
     from fmpy.fmi1 import FMICallException

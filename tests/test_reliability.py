@@ -10,6 +10,7 @@ from fmpy.fmi1 import FMICallException
 from hypothesis import given, settings, strategies as st
 
 from camless_fmu.fmu_specs import SPECS
+from conftest import rewrite_zip
 from camless_fmu.hydraulic import HydraulicPlant
 from camless_fmu.master import CoSimulationError, FmuSlave, Master, MasterError, PythonSlave
 from camless_fmu.params import ParameterError
@@ -78,14 +79,14 @@ def test_broken_fmu_gives_a_clear_error(fmu_dir, tmp_path, damage):
     elif damage == "truncated":
         bad.write_bytes(raw[: len(raw) // 2])
     else:
-        with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bad, "w") as zout:
-            for item in zin.infolist():
-                data = zin.read(item)
-                if damage == "bad model description" and item.filename == "modelDescription.xml":
-                    data = data[: len(data) // 2]
-                if damage == "no resources" and item.filename.startswith("resources/"):
-                    continue
-                zout.writestr(item, data)
+        def edit(name, data):
+            if damage == "bad model description" and name == "modelDescription.xml":
+                return data[: len(data) // 2]
+            if damage == "no resources" and name.startswith("resources/"):
+                return None
+            return data
+
+        rewrite_zip(src, bad, edit)
     system = default_system(fmu_dir).replace_source("servo", bad)
     with pytest.raises(MasterError) as e:
         _master(system)
