@@ -1,8 +1,6 @@
 """Reliability: bad input everywhere, broken files, determinism, restart, passivity, long runs."""
 
 import math
-import shutil
-import zipfile
 
 import numpy as np
 import pytest
