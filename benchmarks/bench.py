@@ -7,7 +7,7 @@ microseconds per communication step, real-time factor (simulated / wall time) an
 memory; the last column is the loop time relative to this project's master (Gauss-Seidel), so the
 table holds on a noisy machine. Cases:
 
-* ``master-gs``, ``master-jacobi``: camless_fmu.master.Master on fmpy's FMU2Slave;
+* ``master-gs``, ``master-jacobi``: camless_fmu.cosim.master.Master on fmpy's FMU2Slave;
 * ``monolithic``: the same physics cores in one Python loop, no FMI;
 * ``bare-fmi``: the same FMUs stepped by the tightest loop of raw fmi2SetReal/fmi2DoStep/
   fmi2GetReal calls on preallocated arrays, no master logic (what the FMUs themselves cost);
@@ -32,14 +32,14 @@ H = 20e-6
 
 
 def _case(name, cycles, fmu_dir):
-    from camless_fmu.system import default_system, write_ssp
+    from camless_fmu.cosim.system import default_system, write_ssp
 
     stop = round(cycles * 0.015 / H) * H
     n = int(round(stop / H))
     system = default_system(fmu_dir)
     conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
     if name.startswith("master"):
-        from camless_fmu.master import FmuSlave, Master
+        from camless_fmu.cosim.master import FmuSlave, Master
 
         m = Master([FmuSlave(c.name, c.source) for c in system.components], conns,
                    scheme="gauss-seidel" if name == "master-gs" else "jacobi")
@@ -47,7 +47,7 @@ def _case(name, cycles, fmu_dir):
         r = m.run(stop, record=["hydraulic.x_v"])
         return time.perf_counter() - t0, n, r.loop_time
     if name == "monolithic":
-        from camless_fmu.monolithic import simulate_monolithic
+        from camless_fmu.cosim.monolithic import simulate_monolithic
 
         t0 = time.perf_counter()
         simulate_monolithic(stop_time=stop)
@@ -63,7 +63,7 @@ def _case(name, cycles, fmu_dir):
         simulate_ssp(str(ssp), stop_time=stop - 0.5 * H, step_size=H)
         return time.perf_counter() - t0, n, None
     if name == "libcosim":
-        from camless_fmu.hosts import run_libcosim
+        from camless_fmu.cosim.hosts import run_libcosim
 
         t0 = time.perf_counter()
         r = run_libcosim(system, stop, record=["hydraulic.x_v"])
@@ -135,7 +135,7 @@ def main():
     a = ap.parse_args()
     if a.child:
         return _child(a.child, a.cycles, a.fmus)
-    from camless_fmu.runner import ensure_fmus
+    from camless_fmu.cosim.runner import ensure_fmus
 
     ensure_fmus(a.fmus)
     cases = a.only.split(",") if a.only else CASES

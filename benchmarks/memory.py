@@ -17,8 +17,8 @@ import sys
 
 
 def child(cycles, fmus):
-    from camless_fmu.master import FmuSlave, Master
-    from camless_fmu.system import default_system
+    from camless_fmu.cosim.master import FmuSlave, Master
+    from camless_fmu.cosim.system import default_system
 
     s = default_system(fmus)
     m = Master([FmuSlave(c.name, c.source) for c in s.components],

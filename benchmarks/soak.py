@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from camless_fmu.master import FmuSlave, Master
-from camless_fmu.runner import ensure_fmus
-from camless_fmu.system import default_system
+from camless_fmu.cosim.master import FmuSlave, Master
+from camless_fmu.cosim.runner import ensure_fmus
+from camless_fmu.cosim.system import default_system
 
 
 def _rss() -> int:

@@ -3,10 +3,9 @@
 import os
 import sys
 
-import numpy as np
 import pytest
 
-from camless_fmu.runner import ensure_fmus
+from camless_fmu.cosim.runner import ensure_fmus
 
 
 @pytest.fixture(scope="session")

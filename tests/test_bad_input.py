@@ -5,7 +5,7 @@ import math
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from camless_fmu.fmu_specs import SPECS
+from camless_fmu.fmi.registry import SPECS
 
 
 def _first_real_param(name):

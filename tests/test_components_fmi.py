@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from camless_fmu.fmu_specs import SPECS
-from camless_fmu.params import HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
+from camless_fmu.fmi.registry import SPECS
+from camless_fmu.physics.params import HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
 
 NAMES = ["PiezoElectrical", "MechanicalServoValve", "HydraulicValvePlant", "ValveLiftProfile",
          "CascadeController", "PIDCascadeController"]

@@ -3,10 +3,12 @@
 import numpy as np
 import pytest
 
-from camless_fmu.controller import CascadeController, ControllerModel, error_recursion
-from camless_fmu.params import ControllerParams
-from camless_fmu.runner import metrics, simulate_system
-from camless_fmu.system import default_system
+from camless_fmu.physics.controller import CascadeController
+from camless_fmu.physics.error_models import error_recursion
+from camless_fmu.physics.params import ControllerModel
+from camless_fmu.physics.params import ControllerParams
+from camless_fmu.cosim.runner import metrics, simulate_system
+from camless_fmu.cosim.system import default_system
 
 TS = 20e-6
 LIFT = 8e-3

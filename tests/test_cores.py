@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from camless_fmu.controller import ControllerModel
-from camless_fmu.hydraulic import HydraulicPlant
-from camless_fmu.params import (ControllerParams, HydraulicParams, LiftProfileParams, ParameterError,
+from camless_fmu.physics.params import ControllerModel
+from camless_fmu.physics.hydraulic import HydraulicPlant
+from camless_fmu.physics.params import (ControllerParams, HydraulicParams, LiftProfileParams, ParameterError,
                                 PiezoElectricalParams, ServoValveParams, describe)
-from camless_fmu.piezo import PiezoElectrical
-from camless_fmu.servo import ServoValve
-from camless_fmu.sizing import event_demand
+from camless_fmu.physics.piezo import PiezoElectrical
+from camless_fmu.physics.servo import ServoValve
+from camless_fmu.physics.sizing import event_demand
 
 H = 20e-6
 

@@ -10,11 +10,11 @@ import pytest
 
 from camless_fmu.cli import main as cli
 from conftest import rewrite_zip
-from camless_fmu.master import CoSimulationError, FmuSlave, Master
-from camless_fmu.monolithic import ActuatorConfig, simulate_monolithic
-from camless_fmu.runner import run_scenario
-from camless_fmu.scenario import ScenarioError, load_scenario, scenario_from_dict
-from camless_fmu.system import SystemError_, default_system, read_ssp, validate_system, write_ssp
+from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master
+from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
+from camless_fmu.cosim.runner import run_scenario
+from camless_fmu.cosim.scenario import ScenarioError, load_scenario, scenario_from_dict
+from camless_fmu.cosim.system import SystemError_, default_system, read_ssp, validate_system, write_ssp
 
 ROOT = Path(__file__).resolve().parents[1]
 LIFT = 8e-3
@@ -214,7 +214,7 @@ def test_malformed_ssp_files(fmu_dir, tmp_path, damage):
 
 
 def test_broken_fmu_is_reported(tmp_path, fmu_dir):
-    from camless_fmu.system import fmu_ports
+    from camless_fmu.cosim.system import fmu_ports
 
     bad = tmp_path / "broken.fmu"
     bad.write_bytes((fmu_dir / "PiezoElectrical.fmu").read_bytes()[:5000])
@@ -274,13 +274,13 @@ def test_every_shipped_scenario_parses(path):
 
 
 def test_generated_fmu_tables_are_current():
-    from camless_fmu.docgen import fmu_tables
+    from camless_fmu.analysis.docgen import fmu_tables
 
-    assert (ROOT / "docs" / "fmus.md").read_text() == fmu_tables(), "run: python -m camless_fmu.docgen"
+    assert (ROOT / "docs" / "fmus.md").read_text() == fmu_tables(), "run: python -m camless_fmu.analysis.docgen"
 
 
 def test_readme_port_table_matches_the_fmus():
-    from camless_fmu.fmu_specs import SPECS
+    from camless_fmu.fmi.registry import SPECS
 
     text = (ROOT / "README.md").read_text()
     for name, spec in SPECS.items():

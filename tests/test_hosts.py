@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from camless_fmu.runner import run_scenario, simulate_system
-from camless_fmu.scenario import scenario_from_dict
-from camless_fmu.system import default_system
+from camless_fmu.cosim.runner import run_scenario, simulate_system
+from camless_fmu.cosim.scenario import scenario_from_dict
+from camless_fmu.cosim.system import default_system
 
 pytest.importorskip("libcosimpy")
 
@@ -13,7 +13,7 @@ LIFT = 8e-3
 
 
 def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
-    from camless_fmu.hosts import run_libcosim
+    from camless_fmu.cosim.hosts import run_libcosim
 
     system = default_system(fmu_dir)
     rec = ["hydraulic.x_v", "controller.V_in", "lift.x_v_ref"]
@@ -28,7 +28,7 @@ def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
 
 
 def test_libcosim_gets_the_parameters(fmu_dir):
-    from camless_fmu.hosts import run_libcosim
+    from camless_fmu.cosim.hosts import run_libcosim
 
     system = default_system(fmu_dir)
     system.component("lift").parameters.update(lift=5e-3)
@@ -40,7 +40,7 @@ def test_any_scenario_runs_through_libcosim(fmu_dir, tmp_path):
     out = run_scenario(scenario_from_dict({"name": "lc", "parameters": {"lift": {"rpm": 7000.0}}}),
                        out_dir=tmp_path, fmu_dir=fmu_dir, engine="libcosim")
     assert out.result.status == "complete"
-    assert (out.folder / "position.png").exists()
+    assert (out.folder / "signals.csv").exists() and (out.folder / "metadata.json").exists()
     assert out.metrics["lift"] > 0.9 * LIFT
 
 

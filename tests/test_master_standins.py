@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from camless_fmu.master import AlgebraicLoopError, CoSimulationError, Master, MasterError, PythonSlave
+from camless_fmu.cosim.master import AlgebraicLoopError, CoSimulationError, Master, MasterError
+from standins import PythonSlave
 
 
 class Source(PythonSlave):
@@ -198,7 +199,7 @@ def test_fmu_status_per_the_standard(code, label, caplog):
     cls.terminate = lambda self: terminated.append(self.name)
     m = Master([Source("src"), cls("s")], [("src", "y", "s", "u")], step=0.1)
     if code == 1:
-        with caplog.at_level("WARNING", logger="camless_fmu.master"):
+        with caplog.at_level("WARNING", logger="camless_fmu.cosim.master"):
             r = m.run(0.5, record=["s.y"])
         assert r.status == "complete" and len(r.time) == 6          # a warning is logged, the run goes on
         assert any("warning" in rec.message and "s" in rec.message for rec in caplog.records)

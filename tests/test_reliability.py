@@ -7,16 +7,17 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from hypothesis import given, settings, strategies as st
 
-from camless_fmu.fmu_specs import SPECS
+from camless_fmu.fmi.registry import SPECS
 from conftest import rewrite_zip
-from camless_fmu.hydraulic import HydraulicPlant
-from camless_fmu.master import CoSimulationError, FmuSlave, Master, MasterError, PythonSlave
-from camless_fmu.params import ParameterError
-from camless_fmu.piezo import PiezoElectrical
-from camless_fmu.runner import run_scenario, simulate_system
-from camless_fmu.scenario import scenario_from_dict
-from camless_fmu.servo import ServoValve
-from camless_fmu.system import default_system
+from camless_fmu.physics.hydraulic import HydraulicPlant
+from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master, MasterError
+from standins import PythonSlave
+from camless_fmu.physics.params import ParameterError
+from camless_fmu.physics.piezo import PiezoElectrical
+from camless_fmu.cosim.runner import run_scenario, simulate_system
+from camless_fmu.cosim.scenario import scenario_from_dict
+from camless_fmu.physics.servo import ServoValve
+from camless_fmu.cosim.system import default_system
 
 
 def _master(system, scheme="gauss-seidel", reverse=False):

@@ -4,7 +4,7 @@ import csv
 
 import pytest
 
-from camless_fmu.sweep import parse_grid, run_sweep
+from camless_fmu.cosim.sweep import parse_grid, run_sweep
 
 pytest.importorskip("dask.distributed")
 

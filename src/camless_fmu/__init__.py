@@ -1,8 +1,15 @@
-"""camless-fmu: FMI 2.0 co-simulation components of a piezo-hydraulic camless valve actuator.
+"""camless-fmu: FMI co-simulation components of a piezo-hydraulic camless valve actuator.
 
-Physics cores (FMI-free): :mod:`.piezo`, :mod:`.servo`, :mod:`.hydraulic`, :mod:`.lift`,
-:mod:`.controller`; parameters: :mod:`.params`; FMU interface: :mod:`.fmu_interface` and
-:mod:`.fmu_specs`; co-simulation master: :mod:`.master`.
+Layers, each importing only the ones below it:
+
+* :mod:`camless_fmu.physics`: parameter records, the FMI-free cores (piezo, servo, hydraulic,
+  lift profile, controllers, sensor), exact flows, sizing;
+* :mod:`camless_fmu.fmi`: the FMU interface written once (spec, slave, model description), one
+  spec module per FMU, the FMU scripts and the build; an FMU ships ``physics`` and ``fmi`` only;
+* :mod:`camless_fmu.cosim`: FMU slaves, the master, systems (SSP), scenarios, the runner, other
+  hosts, the monolithic reference, sweeps, the container FMU;
+* :mod:`camless_fmu.analysis`: reports, plots, generated documentation;
+* :mod:`camless_fmu.cli` on top.
 """
 
 __version__ = "0.1.0"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import sys
@@ -25,7 +24,7 @@ def _value(text: str):
 
 
 def cmd_build(a):
-    from .runner import ensure_fmus
+    from camless_fmu.cosim.runner import ensure_fmus
 
     built = ensure_fmus(a.dest, rebuild=True)
     for n in built:
@@ -34,9 +33,9 @@ def cmd_build(a):
 
 
 def cmd_build_container(a):
-    from .container import build_container
-    from .runner import ensure_fmus
-    from .system import default_system
+    from camless_fmu.cosim.container import build_container
+    from camless_fmu.cosim.runner import ensure_fmus
+    from camless_fmu.cosim.system import default_system
 
     ensure_fmus(a.fmus)
     out = build_container(default_system(a.fmus, controller=a.controller), a.output)
@@ -45,8 +44,8 @@ def cmd_build_container(a):
 
 
 def cmd_run(a):
-    from .runner import run_scenario
-    from .scenario import find_scenario, load_scenario
+    from camless_fmu.cosim.runner import run_scenario
+    from camless_fmu.cosim.scenario import find_scenario, load_scenario
 
     sc = load_scenario(find_scenario(a.scenario))
     if a.scheme:
@@ -61,8 +60,18 @@ def cmd_run(a):
             raise ValueError(f"--set {item!r}: expected component.parameter=value")
         k, v = item.split("=", 1)
         overrides[k] = _value(v)
-    out = run_scenario(sc, out_dir=a.out, fmu_dir=a.fmus, progress=not a.no_progress, overrides=overrides,
-                       engine=a.engine)
+    from camless_fmu.analysis.plots import plot_result
+    from camless_fmu.cosim.master import CoSimulationError
+
+    try:
+        out = run_scenario(sc, out_dir=a.out, fmu_dir=a.fmus, progress=not a.no_progress, overrides=overrides,
+                           engine=a.engine)
+    except CoSimulationError as e:
+        if getattr(e, "folder", None) is not None and e.result is not None and len(e.result.time) > 1:
+            plot_result(e.folder, e.result, sc.plots, title=sc.name)
+        raise
+    if len(out.result.time) > 1:
+        plot_result(out.folder, out.result, sc.plots, title=sc.name)
     m = out.metrics
     scheme = sc.scheme if a.engine == "master" else "libcosim"
     print(f"scenario   {sc.name} ({out.result.status}, {out.result.steps_done} steps of {sc.step * 1e6:g} us, "
@@ -82,9 +91,9 @@ def cmd_run(a):
 def cmd_validate(a):
     from fmpy.validation import validate_fmu
 
-    from .scenario import load_scenario
-    from .system import read_ssp, validate_system
-    from .runner import system_for
+    from camless_fmu.cosim.scenario import load_scenario
+    from camless_fmu.cosim.system import read_ssp, validate_system
+    from camless_fmu.cosim.runner import system_for
 
     bad = 0
     for p in a.paths:
@@ -115,7 +124,7 @@ def cmd_validate(a):
 
 def cmd_list(a):
     if a.what == "scenarios":
-        from .scenario import list_scenarios, load_scenario
+        from camless_fmu.cosim.scenario import list_scenarios, load_scenario
 
         for p in list_scenarios():
             try:
@@ -124,7 +133,7 @@ def cmd_list(a):
             except Exception as e:  # noqa: BLE001
                 print(f"{p.stem:28s} INVALID: {e}")
         return 0
-    from .system import fmu_ports
+    from camless_fmu.cosim.system import fmu_ports
 
     if not a.fmu:
         raise ValueError("list ports needs an FMU path")
@@ -139,9 +148,9 @@ def cmd_list(a):
 
 
 def cmd_plot(a):
-    from .plots import plot_result
-    from .runner import read_result
-    from .scenario import PLOTS
+    from camless_fmu.analysis.plots import plot_result
+    from camless_fmu.cosim.runner import read_result
+    from camless_fmu.cosim.scenario import PLOTS
 
     res, meta = read_result(a.result)
     paths = plot_result(a.result, res, PLOTS, title=meta.get("scenario", {}).get("name", ""))
@@ -151,9 +160,9 @@ def cmd_plot(a):
 
 
 def cmd_export_ssp(a):
-    from .runner import system_for
-    from .scenario import find_scenario, load_scenario
-    from .system import write_ssp
+    from camless_fmu.cosim.runner import system_for
+    from camless_fmu.cosim.scenario import find_scenario, load_scenario
+    from camless_fmu.cosim.system import write_ssp
 
     sc = load_scenario(find_scenario(a.scenario))
     system = system_for(sc, a.fmus)
@@ -163,7 +172,7 @@ def cmd_export_ssp(a):
 
 
 def cmd_sweep(a):
-    from .sweep import parse_grid, run_sweep
+    from camless_fmu.cosim.sweep import parse_grid, run_sweep
 
     grid = parse_grid(a.grid)
     rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
@@ -176,7 +185,7 @@ def cmd_sweep(a):
 
 
 def cmd_report(a):
-    from .reports import run_report
+    from camless_fmu.analysis.reports import run_report
 
     run_report(a.name, out=a.out, fmu_dir=a.fmus)
     return 0

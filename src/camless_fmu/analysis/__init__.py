@@ -1,0 +1,1 @@
+"""Analysis on top of co-simulation results: reports, plots, generated documentation."""

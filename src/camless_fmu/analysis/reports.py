@@ -1,0 +1,328 @@
+"""Reports: the paper's figures and claims, measured on the co-simulated FMUs.
+
+``camless-fmu report NAME`` runs one of these and writes a markdown table and figures into
+``docs/results/`` (or ``--out``). Every number in ``docs/results.md`` comes from here.
+
+* ``controllers``: the 8000 and 7000 rpm events (the paper's Figs. 10-12) with the cascade
+  (Backward and Forward Euler, hysteresis compensation on and off) and the PID-PID cascade.
+* ``force``: claim (c), the part of the force at the piezo that the gas load causes.
+* ``eta``: claims (a) and (b) in closed loop: an eta sweep for both methods with a model mismatch.
+* ``error-models``: claims (a) and (b) on the discrete error models (38)-(41) themselves.
+* ``coupling``: coupling error of the co-simulation against the tightly coupled reference.
+* ``loops``: hysteresis loops of the sandwich and the Preisach model.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from camless_fmu.physics.error_models import error_recursion  # noqa: E402
+from camless_fmu.physics.params import ControllerModel  # noqa: E402
+from camless_fmu.physics.params import ControllerParams, PiezoElectricalParams  # noqa: E402
+from camless_fmu.cosim.runner import ensure_fmus, metrics, simulate_system  # noqa: E402
+from camless_fmu.cosim.system import default_system  # noqa: E402
+
+__all__ = ["REPORTS", "run_report"]
+
+LIFT = 8e-3
+
+
+def _md_table(header, rows):
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def _system(fmu_dir, controller="CascadeController", **params):
+    s = default_system(fmu_dir, controller=controller)
+    for key, value in params.items():
+        comp, name = key.split("__", 1)
+        s.component(comp).parameters[name.replace("__", ".")] = value
+    return s
+
+
+def _fig_event(res, title, path):
+    t = res.time * 1e3
+    s = res.signals
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    ax[0].plot(t, s["lift.x_v_ref"] * 1e3, label="desired")
+    ax[0].plot(t, s["hydraulic.x_v"] * 1e3, "--", label="obtained")
+    ax[0].set_ylabel("valve position [mm]")
+    ax[1].plot(t, s["lift.v_v_ref"], label="desired")
+    ax[1].plot(t, s["hydraulic.v_v"], "--", label="obtained")
+    ax[1].set_ylabel("valve velocity [m/s]")
+    ax[2].plot(t, (s["lift.x_v_ref"] - s["hydraulic.x_v"]) * 1e6)
+    ax[2].set_ylabel("position error [um]")
+    ax[2].set_xlabel("time [ms]")
+    for a in ax:
+        a.grid(alpha=0.3)
+    ax[0].legend()
+    ax[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def report_controllers(out: Path, fmu_dir) -> str:
+    cases = [
+        ("cascade, Backward Euler", "CascadeController", {}),
+        ("cascade, Forward Euler", "CascadeController", {"controller__method": 1}),
+        ("cascade, BE, no hysteresis compensation", "CascadeController", {"controller__hysteresis_compensation": False}),
+        ("PID-PID with feed-forward", "PIDCascadeController", {}),
+        ("PID-PID, no hysteresis compensation", "PIDCascadeController", {"controller__hysteresis_compensation": False}),
+    ]
+    rows, data = [], {}
+    for rpm in (8000.0, 7000.0):
+        for label, ctrl, params in cases:
+            res = simulate_system(_system(fmu_dir, ctrl, lift__rpm=rpm, **params))
+            m = metrics(res)
+            data[f"{rpm:.0f} {label}"] = m
+            rows.append([f"{rpm:.0f}", label, f"{m['max_position_error'] * 1e6:.1f}",
+                         f"{100 * m['max_position_error_rel']:.2f}", f"{m['max_velocity_error']:.2f}",
+                         f"{m['seating_velocity']:.3f}", f"{m['V_in_min']:.0f} .. {m['V_in_max']:.0f}",
+                         f"{m['x_sk_max'] * 1e3:.3f}"])
+            if label == "cascade, Backward Euler":
+                fig = out / f"event_{rpm:.0f}rpm.png"
+                _fig_event(res, f"Exhaust valve, {rpm:.0f} rpm, 700 N gas force, cascade (Backward Euler)", fig)
+    (out / "controllers.json").write_text(json.dumps(data, indent=2))
+    return ("Gauss-Seidel, controller first, 20 us, one engine cycle, nominal parameters, 8 mm lift, "
+            "700 N gas force.\n\n" + _md_table(
+                ["rpm", "controller", "max position error [um]", "[% of lift]", "max velocity error [m/s]",
+                 "seating velocity [m/s]", "V_in range [V]", "max servo position [mm]"], rows))
+
+
+def report_force(out: Path, fmu_dir) -> str:
+    with_gas = simulate_system(_system(fmu_dir))
+    no_gas = simulate_system(_system(fmu_dir, hydraulic__F_gas_peak=0.0))
+    dF = with_gas["servo.F_load"] - no_gas["servo.F_load"]
+    dFz = with_gas["servo.F_z"] - no_gas["servo.F_z"]
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    t = with_gas.time * 1e3
+    ax.plot(t, with_gas["hydraulic.F_gas"], label="gas force on the valve [N]")
+    ax.plot(t, dF, label="its share of the hydraulic force at the piezo, W dF_sk [N]")
+    ax.set_xlabel("time [ms]")
+    ax.set_xlim(2.5, 5.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "force_at_piezo.png", dpi=100)
+    plt.close(fig)
+    d = dict(F_gas_peak=float(with_gas["hydraulic.F_gas"].max()), dF_load_peak=float(np.abs(dF).max()),
+             dF_z_peak=float(np.abs(dFz).max()), F_load_peak=float(np.abs(with_gas["servo.F_load"]).max()))
+    (out / "force.json").write_text(json.dumps(d, indent=2))
+    return _md_table(["quantity", "value [N]"], [
+        ["gas force on the valve, peak", f"{d['F_gas_peak']:.0f}"],
+        ["part of the hydraulic force at the piezo caused by it (W dF_sk), peak", f"{d['dF_load_peak']:.1f}"],
+        ["hydraulic force at the piezo, peak, with the gas force (W F_sk)", f"{d['F_load_peak']:.1f}"],
+        ["change of the stack force F_z, peak (mostly the controller's own reaction: it drives the servo "
+         "harder to build the opening pressure)", f"{d['dF_z_peak']:.0f}"],
+    ])
+
+
+ETAS = {"outer": np.logspace(2.5, 6.0, 8), "inner": np.logspace(3.0, 6.5, 8)}
+
+
+def report_eta(out: Path, fmu_dir, etas=None) -> str:
+    """Max tracking error against eta, per loop, both methods, nominal model and -20 % mismatch.
+
+    Each sweep varies the eta of one loop over three and a half decades; the other loop is at
+    eta_inner = 1e5 (below 2/Ts, usable by both methods) or eta_outer = 1e4 (default).
+    """
+    etas = etas or ETAS
+    m0 = ControllerModel()
+    mismatch = {"controller__model__K_q": 0.8 * m0.K_q, "controller__model__a_hyst": 0.8 * m0.a_hyst}
+    data = {}
+    for loop in ("outer", "inner"):
+        for method, label in ((0, "Backward Euler"), (1, "Forward Euler")):
+            for mm_label, mm in (("nominal model", {}), ("-20 % mismatch", mismatch)):
+                errs = []
+                for eta in etas[loop]:
+                    # the other loop at a value both methods can use: eta_inner = 1e5 (below
+                    # 2/Ts) while the outer loop is swept, eta_outer = 1e4 (default) otherwise
+                    other = {"controller__eta_inner": 1e5} if loop == "outer" else {}
+                    res = simulate_system(_system(fmu_dir, controller__method=method,
+                                                  **{f"controller__eta_{loop}": float(eta)}, **other, **mm),
+                                          raise_on_error=False)
+                    m = metrics(res)
+                    e, e_any = m.get("max_position_error", np.nan), m.get("max_position_error_any", np.nan)
+                    ok = res.status == "complete" and np.isfinite(e_any) and e_any < LIFT
+                    errs.append(e if ok else float("inf"))
+                data[(loop, f"{label}, {mm_label}")] = errs
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True)
+    Ts = ControllerParams().Ts
+    for ax, loop in zip(axes, ("outer", "inner")):
+        x = etas[loop]
+        for (lp, key), errs in data.items():
+            if lp != loop:
+                continue
+            e = np.array(errs)
+            f = np.isfinite(e)
+            style = "o-" if key.startswith("Backward") else "s--"
+            line, = ax.loglog(x[f], e[f] * 1e6, style, label=key, alpha=1.0 if "mismatch" in key else 0.55)
+            if (~f).any():
+                ax.loglog(x[~f], np.full((~f).sum(), 9e3), "x", color=line.get_color(), ms=10, mew=2)
+        ax.axvline(2 / Ts, color="k", ls=":", lw=1)
+        ax.text(2 / Ts, 12, " 2/Ts (FE limit of eq. 39)", fontsize=8)
+        ax.axvline(1 / Ts, color="grey", ls=":", lw=1)
+        ax.set_xlabel(f"eta of the {loop} loop [1/s]")
+        ax.set_title("outer loop swept (eta_inner = 1e5)" if loop == "outer" else "inner loop swept (eta_outer = 1e4)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("max position error during the event [um]\n(x: diverged, or the valve lost)")
+    axes[1].legend(fontsize=8)
+    fig.suptitle("Closed loop on the co-simulated FMUs, 8000 rpm, 20 us, Gauss-Seidel")
+    fig.tight_layout()
+    fig.savefig(out / "eta_sweep.png", dpi=100)
+    plt.close(fig)
+    js = {loop: {"eta": list(map(float, etas[loop])),
+                 **{k: [None if not math.isfinite(v) else v for v in errs] for (lp, k), errs in data.items() if lp == loop}}
+          for loop in ("outer", "inner")}
+    (out / "eta_sweep.json").write_text(json.dumps(js, indent=2))
+    text = ""
+    for loop in ("outer", "inner"):
+        keys = [k for (lp, k) in data if lp == loop]
+        rows = [[f"{eta:.3g}"] + [("diverged" if not math.isfinite(data[(loop, k)][i]) else f"{data[(loop, k)][i] * 1e6:.0f}")
+                                  for k in keys] for i, eta in enumerate(etas[loop])]
+        text += f"\n**eta of the {loop} loop** (max position error during the event, um)\n\n"
+        text += _md_table([f"eta_{loop} [1/s]"] + keys, rows)
+    return text
+
+
+def report_error_models(out: Path, fmu_dir=None) -> str:
+    Ts = 20e-6
+    etas = np.logspace(2, 7, 60)
+    delta = np.ones(4000) * 1.0          # a constant cancellation error of 1 (unit/s)
+    rows, ss = [], {"forward": [], "backward": []}
+    for eta in etas:
+        for meth in ("forward", "backward"):
+            e = np.array(error_recursion(meth, eta, Ts, delta))
+            ss[meth].append(abs(e[-1]) if np.all(np.isfinite(e)) and abs(e[-1]) < 1e6 else np.inf)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for meth, mk in (("forward", "s--"), ("backward", "o-")):
+        v = np.array(ss[meth])
+        f = np.isfinite(v)
+        ax.loglog(etas[f], v[f], mk, ms=3, label=f"{meth} Euler, |e| after 4000 samples")
+    ax.loglog(etas, 1 / etas, "k:", lw=1, label="Delta/eta")
+    ax.axvline(2 / Ts, color="k", ls=":")
+    ax.set_xlabel("eta [1/s]")
+    ax.set_ylabel("error for Delta = 1")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "error_models.png", dpi=100)
+    plt.close(fig)
+    for eta in (1e3, 1e4, 5e4, 9.9e4, 1.01e5, 1e6):
+        fe = np.array(error_recursion("forward", eta, Ts, delta))
+        be = np.array(error_recursion("backward", eta, Ts, delta))
+        rows.append([f"{eta:.3g}", f"{1 - eta * Ts:.3f}", f"{abs(fe[-1]):.3g}" if abs(fe[-1]) < 1e6 else "diverges",
+                     f"{1 / (1 + eta * Ts):.3f}", f"{abs(be[-1]):.3g}"])
+    return _md_table(["eta [1/s]", "FE factor 1 - Ts eta", "FE error", "BE factor 1/(1 + Ts eta)", "BE error"], rows)
+
+
+def report_coupling(out: Path, fmu_dir) -> str:
+    from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
+
+    ref = simulate_monolithic(ActuatorConfig(), step=1e-6)
+    mono20 = simulate_monolithic(ActuatorConfig(), step=20e-6)
+    rows = []
+    for h in (20e-6, 10e-6, 5e-6):
+        res = simulate_system(_system(fmu_dir), step=h)
+        k = int(round(20e-6 / h))
+        x = res["hydraulic.x_v"][::k]
+        d = np.abs(x - ref["x_v"]).max()
+        same = np.abs(x - mono20["x_v"]).max() if h == 20e-6 else None
+        rows.append([f"{h * 1e6:g}", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{res.wall_time:.2f}",
+                     "" if same is None else f"{same:.1e}"])
+    for h in (2e-6,):
+        r = simulate_monolithic(ActuatorConfig(), step=h)
+        d = np.abs(r["x_v"] - ref["x_v"]).max()
+        rows.append([f"{h * 1e6:g} (monolithic)", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{r['wall_time']:.2f}", ""])
+    return ("Valve position against the monolithic loop exchanging every 1 us (controller at Ts = 20 us "
+            "throughout), 8000 rpm, Gauss-Seidel.\n\n" + _md_table(
+                ["communication step [us]", "max coupling error [um]", "[% of lift]", "wall time [s]",
+                 "vs monolithic loop at the same step [m]"], rows))
+
+
+def report_loops(out: Path, fmu_dir=None) -> str:
+    from camless_fmu.physics.piezo import PiezoElectrical
+
+    V = np.concatenate([np.linspace(0, 150, 500), np.linspace(150, 20, 400), np.linspace(20, 110, 300),
+                        np.linspace(110, 0, 400)])
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    widths = {}
+    for model, label in ((0, "sandwich model (I-layer R_a/C_a)"), (1, "discrete Preisach operator")):
+        pz = PiezoElectrical(PiezoElectricalParams(hysteresis_model=model))
+        xs = []
+        for v in V:
+            pz.step(v, 0.0, 20e-6)
+            xs.append(pz.dx_p)
+        xs = np.array(xs)
+        ax.plot(V, xs * 1e6, label=label)
+        up = np.interp(75, V[:500], xs[:500])
+        down = np.interp(75, V[500:900][::-1], xs[500:900][::-1])
+        widths[label] = (down - up) * 1e6
+    ax.set_xlabel("V_in [V]")
+    ax.set_ylabel("free stroke dx_p [um]")
+    ax.set_title("Hysteresis loops (major loop and an inner loop), quasi-static")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "hysteresis_loops.png", dpi=100)
+    plt.close(fig)
+    return _md_table(["model", "loop width at 75 V [um]"], [[k, f"{v:.2f}"] for k, v in widths.items()])
+
+
+def report_faults(out: Path, fmu_dir) -> str:
+    """One row per fault scenario (scenarios/fault-*.toml), plus the nominal run."""
+    from camless_fmu.cosim.runner import run_scenario
+    from camless_fmu.cosim.scenario import SCENARIO_DIR, load_scenario, scenario_from_dict
+
+    cases = [scenario_from_dict({"name": "nominal", "description": "no fault"})]
+    cases += [load_scenario(p) for p in sorted(SCENARIO_DIR.glob("fault-*.toml"))]
+    rows, data = [], {}
+    for sc in cases:
+        try:
+            res = run_scenario(sc, fmu_dir=fmu_dir, write=False).result
+        except Exception as e:  # noqa: BLE001 - a fault that stops the run is a row too
+            res = getattr(e, "result", None)
+        m = metrics(res) if res is not None else {}
+        e = m.get("max_position_error", float("nan"))
+        e_any = m.get("max_position_error_any", float("nan"))
+        vs = m.get("seating_velocity", float("nan"))
+        bounded = res is not None and res.status == "complete" and np.isfinite(e_any) and e_any < LIFT
+        survived = bounded and e < 0.02 * LIFT and 0 < vs < 0.3
+        data[sc.name] = dict(m, bounded=bool(bounded), survived=bool(survived))
+        rows.append([sc.name, sc.description, f"{e * 1e6:.0f}", f"{100 * e / LIFT:.2f}",
+                     f"{vs:.3f}" if vs > 0 else "no landing", "yes" if bounded else "NO",
+                     "yes" if survived else "NO"])
+    (out / "faults.json").write_text(json.dumps(data, indent=2, default=float))
+    return ("8000 rpm, one cycle, Gauss-Seidel, 20 us. Survived: position error below 2 % of the lift "
+            "during the event and a landing below 0.3 m/s.\n\n" + _md_table(
+                ["scenario", "fault", "max position error [um]", "[% of lift]", "seating velocity [m/s]",
+                 "bounded", "survived"], rows))
+
+
+REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
+           "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops}
+
+
+def run_report(name: str, out="docs/results", fmu_dir="fmus") -> Path:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(REPORTS) if name == "all" else [name]
+    for n in names:
+        if n not in REPORTS:
+            raise ValueError(f"unknown report {n!r}; known: {', '.join(REPORTS)}, all")
+    ensure_fmus(fmu_dir)
+    for n in names:
+        text = REPORTS[n](out, fmu_dir)
+        (out / f"{n}.md").write_text(f"<!-- generated by: camless-fmu report {n} -->\n\n{text}")
+        print(f"{out / (n + '.md')}\n{text}")
+    return out

@@ -1,0 +1,1 @@
+"""Co-simulation: FMU slaves, the master, systems (SSP), scenarios, runner, other hosts, sweeps."""

@@ -1,0 +1,411 @@
+"""Fixed-step co-simulation master on fmpy's FMU2Slave: Jacobi and Gauss-Seidel.
+
+Algorithm, per communication step ``k`` (time ``t_k = t_0 + k h`` from an integer counter):
+
+* **Jacobi**: every input is set from the outputs at ``t_k``, then every FMU steps ``[t_k, t_k+h]``.
+  A signal crossing a connection is one step late.
+* **Gauss-Seidel**: the FMUs step one after the other in ``order``; each sets its inputs from
+  the newest outputs (``t_{k+1}`` for FMUs already stepped, ``t_k`` for the others).
+
+The Gauss-Seidel order is derived from the output dependencies the FMUs declare: an FMU whose
+output depends directly on an input (``ModelStructure/Outputs`` ``dependencies``) must come after
+the FMU feeding that input. Among FMUs without such a constraint the order of the system file
+is kept. A cycle of direct dependencies is an algebraic loop: it is reported with the FMUs and
+variables on it. The order can be given explicitly. Initialization propagates start values and
+initial outputs through the connections in the order of the ``InitialUnknowns`` dependencies.
+
+FMU status (FMI 2.0, 2.1.3): ``fmi2Warning`` is logged and the run goes on; ``fmi2Discard``,
+``fmi2Error`` and ``fmi2Fatal`` stop the run with a :class:`CoSimulationError` that names the
+FMU, the time, the status and the FMU's log messages, and carries the results computed so far.
+
+The stepping loop calls fmpy's ctypes functions directly on preallocated value-reference and
+value arrays.
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import logging
+import time as _time
+
+import numpy as np
+
+from camless_fmu.cosim.result import (STATUS, AlgebraicLoopError, Checkpoint, CoSimulationError,
+                                      MasterError, Result)
+from camless_fmu.cosim.slaves import FmuSlave, SlaveBase
+
+__all__ = ["Master", "FmuSlave", "SlaveBase", "Result", "Checkpoint", "CoSimulationError",
+           "AlgebraicLoopError", "MasterError", "STATUS"]
+
+log = logging.getLogger("camless_fmu.cosim.master")
+_CALLBACKS_ALIVE = []
+
+
+class Master:
+    """Fixed-step master over slaves and connections ``(src, output, dst, input)``."""
+
+    SCHEMES = ("jacobi", "gauss-seidel")
+
+    def __init__(self, slaves, connections, step: float = 20e-6, scheme: str = "gauss-seidel",
+                 order=None, parameters=None, propagate_init: bool = True):
+        """``propagate_init=False`` starts every connection at 0 in the first step, as
+        ``fmpy.ssp.simulate_ssp`` does, instead of at the initial outputs (for comparisons)."""
+        self.slaves = list(slaves)
+        self.by_name = {s.name: s for s in self.slaves}
+        if len(self.by_name) != len(self.slaves):
+            raise MasterError("duplicate component names")
+        if scheme not in self.SCHEMES:
+            raise MasterError(f"scheme {scheme!r} is not one of {', '.join(self.SCHEMES)}")
+        if not (step > 0.0 and np.isfinite(step)):
+            raise MasterError(f"communication step {step!r} s must be positive and finite")
+        self.step, self.scheme = float(step), scheme
+        self.connections = [tuple(c) for c in connections]
+        self.parameters = parameters or {}
+        self.propagate_init = propagate_init
+        self._check_connections()
+        self.order = self._gauss_seidel_order(order)
+        self.init_order = self._topological("init")
+        self._callbacks = None
+
+    # -- checks and graphs -------------------------------------------------------------------
+    def _check_connections(self):
+        fed = {}
+        for src, out, dst, inp in self.connections:
+            for n in (src, dst):
+                if n not in self.by_name:
+                    raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: no component {n!r}")
+            s, d = self.by_name[src], self.by_name[dst]
+            if out not in s.outputs:
+                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {src} has no output {out!r}")
+            if inp not in d.inputs:
+                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {dst} has no input {inp!r}")
+            if s.outputs[out] != d.inputs[inp]:
+                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: unit mismatch "
+                                  f"({s.outputs[out] or 'no unit'} -> {d.inputs[inp] or 'no unit'})")
+            if (dst, inp) in fed:
+                raise MasterError(f"input {dst}.{inp} is fed twice")
+            fed[(dst, inp)] = (src, out)
+        self.feeds = fed
+
+    def _edges(self, kind):
+        """Component-level direct-dependency edges src -> dst with one variable path each."""
+        edges = collections.defaultdict(list)
+        for src, out, dst, inp in self.connections:
+            d = self.by_name[dst]
+            deps = d.out_deps if kind == "step" else d.init_deps
+            for o, di in deps.items():
+                if di is None or inp in di:
+                    edges[(src, dst)].append(f"{src}.{out} -> {dst}.{inp} -> {dst}.{o}")
+                    break
+        return edges
+
+    def _variable_loop(self, kind):
+        """A cycle of direct dependencies between variables, as a list of 'comp.var', or None."""
+        succ = collections.defaultdict(list)
+        for src, out, dst, inp in self.connections:
+            succ[(src, out)].append((dst, inp))
+        for sl in self.slaves:
+            deps = sl.out_deps if kind == "step" else sl.init_deps
+            for o, di in deps.items():
+                for i in (sl.inputs if di is None else di):
+                    succ[(sl.name, i)].append((sl.name, o))
+        colour, stack = {}, []
+
+        def visit(n):
+            colour[n] = 1
+            stack.append(n)
+            for m in succ[n]:
+                if colour.get(m) == 1:
+                    return stack[stack.index(m):] + [m]
+                if colour.get(m) is None:
+                    found = visit(m)
+                    if found:
+                        return found
+            stack.pop()
+            colour[n] = 2
+            return None
+
+        for n in list(succ):
+            if colour.get(n) is None:
+                found = visit(n)
+                if found:
+                    return [f"{c}.{v}" for c, v in found]
+        return None
+
+    def _topological(self, kind, explicit=None):
+        """Component order respecting direct dependencies; an algebraic loop is an error.
+
+        A cycle between components that is not a cycle between variables (A.y1 -> B.u -> B.y2
+        -> A.v with A.y1 not depending on A.v) is not a loop: the order then follows the system
+        file there, and initialization repeats its propagation until the values settle.
+        """
+        loop = self._variable_loop(kind)
+        if loop:
+            raise AlgebraicLoopError(
+                f"algebraic loop ({'stepping' if kind == 'step' else 'initialization'}) through "
+                f"{', '.join(sorted({v.split('.')[0] for v in loop}))}: " + " -> ".join(loop))
+        edges = self._edges(kind)
+        names = [s.name for s in self.slaves]
+        succ = collections.defaultdict(set)
+        indeg = {n: 0 for n in names}
+        for a, b in edges:
+            if a != b and b not in succ[a]:
+                succ[a].add(b)
+                indeg[b] += 1
+        out, left = [], list(names)
+        while left:
+            ready = [n for n in left if indeg[n] == 0] or [left[0]]
+            n = ready[0]
+            left.remove(n)
+            out.append(n)
+            for m in succ[n]:
+                indeg[m] -= 1
+        return out
+
+    def _gauss_seidel_order(self, explicit):
+        derived = self._topological("step")
+        if explicit is None:
+            return derived
+        explicit = list(explicit)
+        if sorted(explicit) != sorted(self.by_name):
+            raise MasterError(f"order {explicit} must name every component once: {sorted(self.by_name)}")
+        pos = {n: i for i, n in enumerate(explicit)}
+        for (a, b), why in self._edges("step").items():
+            if pos[a] > pos[b]:
+                log.warning("order %s steps %s before %s although %s", explicit, b, a, why[0])
+        return explicit
+
+    # -- logging -----------------------------------------------------------------------------
+    def _make_callbacks(self):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        def logger(env, instance, status, category, message):
+            name = instance.decode("utf-8", "replace") if instance else "?"
+            text = message.decode("utf-8", "replace") if message else ""
+            s = self.by_name.get(name)
+            label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+            if s is not None:
+                s._messages.append((label, text))
+            if status >= 1:
+                log.warning("[%s] %s: %s", label, name, text)
+            else:
+                log.debug("[%s] %s: %s", label, name, text)
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
+            pass
+        self._callbacks = cb
+        # an FMU may log after its master is gone: the callback must outlive every master
+        _CALLBACKS_ALIVE.append(cb)
+        return cb
+
+    # -- run ---------------------------------------------------------------------------------
+    def _bind(self, record):
+        """Bind connected inputs and the outputs needed (connections and recording)."""
+        self._in = {s.name: [] for s in self.slaves}
+        self._src = {s.name: [] for s in self.slaves}
+        needed = {s.name: [] for s in self.slaves}
+        for (dst, inp), (src, out) in self.feeds.items():
+            if out not in needed[src]:
+                needed[src].append(out)
+        for comp, var in record:
+            s = self.by_name[comp]
+            if var in s.outputs and var not in needed[comp] and getattr(s, "types", {}).get(var, "Real") == "Real":
+                needed[comp].append(var)
+        for s in self.slaves:
+            ins = sorted((inp for (dst, inp) in self.feeds if dst == s.name), key=list(s.inputs).index)
+            self._in[s.name] = ins
+            s.bind(ins, needed[s.name])
+        self._needed = needed
+        self._out_index = {(n, v): i for n, vs in needed.items() for i, v in enumerate(vs)}
+        for s in self.slaves:
+            self._src[s.name] = [(self.feeds[(s.name, inp)][0], self._out_index[self.feeds[(s.name, inp)]])
+                                 for inp in self._in[s.name]]
+
+    def _inputs_for(self, name, buf):
+        return [buf[src][i] for src, i in self._src[name]]
+
+    def _status_after_step(self, s, t, st, finish, rows):
+        """fmi2Warning: log and go on (returns None); discard, error, fatal: raise with the results."""
+        if st > 1:
+            self._failed_slave = s
+            self._fail(s, t, st, finish(rows, "failed"))
+        log.warning("%s: warning in fmi2DoStep at t = %.9g s: %s", s.name, t, s.messages()[-1:])
+        return None
+
+    def _fail(self, s, t, status, result):
+        if hasattr(s, "_status"):
+            s._status(status)
+        msgs = s.messages()
+        text = "; ".join(dict.fromkeys(m for _, m in msgs[-5:])) or "no message"
+        raise CoSimulationError(f"{s.name} returned {STATUS[status]} in fmi2DoStep at t = {t:.9g} s: {text}",
+                                component=s.name, time=t, status=STATUS[status], messages=msgs, result=result)
+
+    def run(self, stop_time: float, start_time: float = 0.0, record=None, record_every: int = 1,
+            progress: bool = False, checkpoint_at: float | None = None, resume: Checkpoint | None = None) -> Result:
+        """Simulate from ``start_time`` to ``stop_time``; ``record`` is a list of 'component.variable'.
+
+        ``checkpoint_at``: save the whole co-simulation at that time into ``result.checkpoint``;
+        ``resume``: continue from such a checkpoint (fresh instances, states restored) instead of
+        from the start; the recording then begins at the checkpoint's time.
+        """
+        h = self.step
+        n = int(round((stop_time - start_time) / h))
+        k0 = resume.k if resume is not None else 0
+        k_ck = None if checkpoint_at is None else int(round((checkpoint_at - start_time) / h))
+        if n < 1 or abs(n * h - (stop_time - start_time)) > 1e-6 * h:
+            raise MasterError(f"stop time {stop_time} s is not a whole number of {h} s steps after "
+                              f"{start_time} s")
+        record = [tuple(r.split(".", 1)) if isinstance(r, str) else tuple(r) for r in (record or [])]
+        for comp, var in record:
+            if comp not in self.by_name or (var not in self.by_name[comp].outputs
+                                             and var not in self.by_name[comp].inputs):
+                raise MasterError(f"cannot record {comp}.{var}: no such output or input")
+        record_every = max(int(record_every), 1)
+        self._bind(record)
+        n_rec = (n - k0) // record_every + 1
+        data = np.full((n_rec, len(record)), np.nan)
+        times = start_time + (k0 + np.arange(n_rec) * record_every) * h
+        names = [f"{c}.{v}" for c, v in record]
+        units = {f"{c}.{v}": (self.by_name[c].outputs.get(v) if v in self.by_name[c].outputs
+                              else self.by_name[c].inputs[v]) for c, v in record}
+        rec_plan = []
+        for c, v in record:
+            if (c, v) in self._out_index:
+                rec_plan.append(("buf", c, self._out_index[(c, v)]))
+            elif v in self.by_name[c].inputs and (c, v) in self.feeds:
+                src = self.feeds[(c, v)]
+                rec_plan.append(("buf", src[0], self._out_index[src]))
+            else:
+                rec_plan.append(("get", c, v))
+        result = Result(times, {}, units, scheme=self.scheme, step=h, order=list(self.order))
+
+        def finish(rows, status, message=""):
+            result.time = times[:rows]
+            result.signals = {nm: data[:rows, j].copy() for j, nm in enumerate(names)}
+            result.status, result.message = status, message
+            result.steps_done = steps_done
+            result.wall_time = _time.perf_counter() - wall
+            return result
+
+        cb = self._make_callbacks()
+        wall = _time.perf_counter()
+        steps_done = 0
+        rows = 0
+        buf = {}
+        started = []
+        failed = None
+        try:
+            for s in self.slaves:
+                s.instantiate(start_time, stop_time, callbacks=cb)
+                started.append(s)
+                if s.name in self.parameters:
+                    s.set_parameters(self.parameters[s.name])
+                s.enter_init()
+            # Initialization: propagate initial outputs through the connections.
+            for name in self.init_order:
+                buf[name] = list(self.by_name[name].get_outputs())
+            for _ in range(len(self.slaves) + 1 if self.propagate_init else 0):
+                changed = False
+                for name in self.init_order:
+                    s = self.by_name[name]
+                    if self._in[name]:
+                        s.set_inputs(self._inputs_for(name, buf))
+                    new = list(s.get_outputs())
+                    changed = changed or new != buf[name]
+                    buf[name] = new
+                if not changed:
+                    break
+            for name in self.init_order:
+                s = self.by_name[name]
+                s.exit_init()
+                buf[name] = list(s.get_outputs())
+            if not self.propagate_init:
+                buf = {name: [0.0] * len(v) for name, v in buf.items()}
+            if resume is not None:
+                for sl in self.slaves:
+                    sl.restore_state(resume.states[sl.name])
+                buf = {name: list(v) for name, v in resume.buffers.items()}
+
+            def record_row(j):
+                for col, (kind, c, x) in enumerate(rec_plan):
+                    data[j, col] = buf[c][x] if kind == "buf" else self.by_name[c].get_output_values([x])[0]
+
+            record_row(0)
+            rows = 1
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=n, unit="step", delay=1.0, mininterval=0.5, leave=False)
+            order = [self.by_name[x] for x in self.order]
+            slaves = self.slaves
+            jacobi = self.scheme == "jacobi"
+            loop_start = _time.perf_counter()
+            srcs = {s.name: self._src[s.name] for s in slaves}
+            has_in = {s.name: bool(self._in[s.name]) for s in slaves}
+            for k in range(k0, n):
+                t = start_time + k * h
+                if jacobi:
+                    new_in = {s.name: [buf[a][i] for a, i in srcs[s.name]] for s in slaves if has_in[s.name]}
+                    for s in slaves:
+                        if has_in[s.name]:
+                            s.set_inputs(new_in[s.name])
+                        st = s.do_step(t, h)
+                        if st:
+                            failed = self._status_after_step(s, t, st, finish, rows)
+                    for s in slaves:
+                        buf[s.name] = s.get_outputs()
+                else:
+                    for s in order:
+                        if has_in[s.name]:
+                            s.set_inputs([buf[a][i] for a, i in srcs[s.name]])
+                        st = s.do_step(t, h)
+                        if st:
+                            failed = self._status_after_step(s, t, st, finish, rows)
+                        buf[s.name] = s.get_outputs()
+                steps_done = k + 1
+                if (steps_done - k0) % record_every == 0:
+                    record_row(rows)
+                    rows += 1
+                if steps_done == k_ck:
+                    result.checkpoint = Checkpoint(k=steps_done, time=start_time + steps_done * h,
+                                                   states={sl.name: sl.serialize_state() for sl in slaves},
+                                                   buffers={nm: list(v) for nm, v in buf.items()})
+                if bar is not None:
+                    bar.update(1)
+            if bar is not None:
+                bar.close()
+            result.loop_time = _time.perf_counter() - loop_start
+            return finish(rows, "complete")
+        except KeyboardInterrupt:
+            return finish(rows, "interrupted", f"interrupted after {steps_done} of {n} steps")
+        except CoSimulationError as e:
+            if e.result is None:
+                e.result = finish(rows, "failed", str(e))
+            else:
+                e.result.message = str(e)
+            raise
+        finally:
+            failed = failed or getattr(self, "_failed_slave", None)
+            self._failed_slave = None
+            for s in started:
+                try:
+                    if s is not failed:
+                        s.terminate()
+                except Exception:  # noqa: BLE001 - terminating after a failure must not mask it
+                    pass
+                try:
+                    s.free()
+                except Exception:  # noqa: BLE001
+                    pass

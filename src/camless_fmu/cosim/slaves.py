@@ -1,0 +1,209 @@
+"""What the master steps: FMI 2.0 FMUs loaded by fmpy, behind one small interface.
+
+:class:`SlaveBase` is what the master needs of a component (ports, dependencies, life cycle,
+values, state); :class:`FmuSlave` implements it on fmpy's ``FMU2Slave`` with raw ctypes calls on
+preallocated value-reference and value arrays. The tests step the master with small Python
+stand-ins of the same interface.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+from pathlib import Path
+
+
+from camless_fmu.cosim.result import STATUS, CoSimulationError, MasterError
+
+__all__ = ["SlaveBase", "FmuSlave"]
+
+log = logging.getLogger("camless_fmu.cosim.slaves")
+
+
+class SlaveBase:
+    """What the master needs of a component (FMU or Python stand-in)."""
+
+    name: str
+    inputs: dict        # name -> unit
+    outputs: dict       # name -> unit
+    out_deps: dict      # output -> list of inputs it depends on while stepping (None: all)
+    init_deps: dict     # output -> list of inputs it depends on at initialization (None: all)
+
+    def messages(self):
+        return list(self._messages)
+
+
+class FmuSlave(SlaveBase):
+    """An FMI 2.0 co-simulation FMU loaded and validated by fmpy."""
+
+    def __init__(self, name: str, fmu_path, unzip_dir=None):
+        from fmpy import extract, read_model_description
+
+        self.name = name
+        self.path = Path(fmu_path)
+        if not self.path.exists():
+            raise MasterError(f"{name}: FMU {self.path} does not exist")
+        try:
+            self.md = read_model_description(str(self.path), validate=True)
+        except Exception as e:  # noqa: BLE001 - fmpy raises zipfile, lxml and plain errors
+            raise MasterError(f"{name}: {self.path} is not a valid FMI 2.0 FMU: {type(e).__name__}: {e}") from None
+        if self.md.coSimulation is None:
+            raise MasterError(f"{name}: {self.path.name} does not support co-simulation")
+        self.unzip_dir = extract(str(self.path), unzipdir=unzip_dir)
+        self._check_pythonfmu_resources()
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        unit = lambda v: v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""  # noqa: E731
+        self.inputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "input"}
+        self.outputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "output"}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+
+        def deps(unknowns):
+            d = {}
+            for u in unknowns:
+                d[u.variable.name] = None if u.dependencies is None else [
+                    x.name for x in u.dependencies if x.causality == "input"]
+            return d
+
+        self.out_deps = {k: None for k in self.outputs}
+        self.out_deps.update(deps(self.md.outputs))
+        self.init_deps = dict(self.out_deps)
+        self.init_deps.update({k: v for k, v in deps(self.md.initialUnknowns).items() if k in self.outputs})
+        self._messages = collections.deque(maxlen=50)
+        self.fmu = None
+        self.instantiated = False
+        self.dead = False
+
+    def _check_pythonfmu_resources(self):
+        """pythonfmu's binary crashes the process when its resources are missing: check first."""
+        if "pythonfmu" not in (self.md.generationTool or "").lower():
+            return
+        res = Path(self.unzip_dir) / "resources"
+        slave = res / "slavemodule.txt"
+        if not slave.exists():
+            raise MasterError(f"{self.name}: {self.path} is damaged: resources/slavemodule.txt is missing")
+        module = slave.read_text().strip()
+        if not (res / f"{module}.py").exists():
+            raise MasterError(f"{self.name}: {self.path} is damaged: resources/{module}.py is missing")
+
+    def instantiate(self, start_time, stop_time, callbacks=None):
+        from fmpy.fmi2 import FMU2Slave
+
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        try:
+            self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        except Exception as e:  # noqa: BLE001
+            raise CoSimulationError(f"{self.name}: fmi2Instantiate of {self.path.name} failed ({e}); "
+                                    f"FMU messages: {self._fmt_messages()}", component=self.name,
+                                    time=start_time, messages=self.messages()) from None
+        self.instantiated = True
+        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        f = self.fmu._functions
+        self._raw_set, self._raw_get = f["fmi2SetReal"], f["fmi2GetReal"]
+        self._raw_step = f["fmi2DoStep"]
+
+    def _fmt_messages(self):
+        return "; ".join(m for _, m in self._messages) or "none"
+
+    def set_parameters(self, values):
+        for k, v in values.items():
+            var = self.vars.get(k)
+            if var is None:
+                raise MasterError(f"{self.name}: no variable {k!r} in {self.path.name}")
+            vr = [var.valueReference]
+            if var.type == "Real":
+                self.fmu.setReal(vr, [float(v)])
+            elif var.type in ("Integer", "Enumeration"):
+                self.fmu.setInteger(vr, [int(v)])
+            elif var.type == "Boolean":
+                self.fmu.setBoolean(vr, [bool(v)])
+            else:
+                raise MasterError(f"{self.name}: parameter {k} of type {var.type} is not supported")
+
+    def enter_init(self):
+        self.fmu.enterInitializationMode()
+
+    def exit_init(self):
+        self.fmu.exitInitializationMode()
+
+    def terminate(self):
+        if not self.dead:
+            self.fmu.terminate()
+
+    def free(self):
+        if self.fmu is not None and self.instantiated:
+            self.fmu.freeInstance()
+            self.instantiated = False
+
+    def bind(self, inputs, outputs):
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+
+        for n in list(inputs) + list(outputs):
+            if self.types[n] != "Real":
+                raise MasterError(f"{self.name}.{n} is of type {self.types[n]}; connections carry Real only")
+        self._bin_vr = (fmi2ValueReference * len(inputs))(*[self.vars[n].valueReference for n in inputs])
+        self._bin_val = (fmi2Real * len(inputs))()
+        self._nin = len(inputs)
+        self._bout_vr = (fmi2ValueReference * len(outputs))(*[self.vars[n].valueReference for n in outputs])
+        self._bout_val = (fmi2Real * len(outputs))()
+        self._nout = len(outputs)
+
+    def _status(self, s):
+        if s >= 4:
+            self.dead = True      # after fmi2Fatal only fmi2FreeInstance may be called
+        return s
+
+    def set_inputs(self, values):
+        if self._nin == 0:
+            return 0
+        self._bin_val[:] = values
+        s = self._status(self._raw_set(self.fmu.component, self._bin_vr, self._nin, self._bin_val))
+        if s > 1:
+            raise CoSimulationError(f"{self.name}: fmi2SetReal returned {STATUS[s]}; FMU messages: "
+                                    f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
+                                    messages=self.messages())
+        return s
+
+    def get_outputs(self):
+        if self._nout == 0:
+            return []
+        s = self._status(self._raw_get(self.fmu.component, self._bout_vr, self._nout, self._bout_val))
+        if s > 1:
+            raise CoSimulationError(f"{self.name}: fmi2GetReal returned {STATUS[s]}; FMU messages: "
+                                    f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
+                                    messages=self.messages())
+        return self._bout_val[:]
+
+    def get_output_values(self, names):
+        vrs = [self.vars[n].valueReference for n in names]
+        real = [n for n in names if self.types[n] == "Real"]
+        if len(real) == len(names):
+            return self.fmu.getReal(vrs)
+        return [float(self.fmu.getReal([self.vars[n].valueReference])[0]) if self.types[n] == "Real"
+                else float(self.fmu.getInteger([self.vars[n].valueReference])[0]) for n in names]
+
+    def do_step(self, t, h):
+        return self._status(self._raw_step(self.fmu.component, t, h, 1))
+
+    def get_state(self):
+        return self.fmu.getFMUstate()
+
+    def set_state(self, s):
+        self.fmu.setFMUstate(s)
+
+    def serialize_state(self) -> bytes:
+        st = self.fmu.getFMUstate()
+        try:
+            return bytes(self.fmu.serializeFMUstate(st))
+        finally:
+            self.fmu.freeFMUstate(st)
+
+    def restore_state(self, blob: bytes):
+        st = self.fmu.deSerializeFMUstate(bytes(blob))
+        try:
+            self.fmu.setFMUstate(st)
+        finally:
+            self.fmu.freeFMUstate(st)
+
+
+# -- the master -----------------------------------------------------------------------------------

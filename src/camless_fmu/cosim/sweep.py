@@ -1,0 +1,180 @@
+"""Parameter sweeps on Dask: every grid point a full co-simulation in a worker process.
+
+A grid is a dict ``{"component.parameter": [values...]}``; the sweep runs the cartesian product
+on a ``dask.distributed`` cluster (a local cluster of worker *processes* by default: pythonfmu
+FMUs share one interpreter and its lock, so threads would not run in parallel; or an existing
+scheduler given by its address). A point that fails is reported with its error and does not stop
+the sweep. Results: one table (``sweep.csv``) and plots of the error against each swept quantity.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import time as _time
+from pathlib import Path
+
+__all__ = ["run_point", "run_sweep", "parse_grid"]
+
+COLUMNS = ["max_position_error", "max_position_error_rel", "seating_velocity", "max_velocity_error",
+           "V_in_min", "V_in_max"]
+
+
+def parse_grid(items) -> dict:
+    """``["lift.rpm=6000,7000,8000", "controller.eta_outer=1e3:1e5:5log"]`` -> grid dict.
+
+    A value list is comma separated, or ``start:stop:Nlog`` / ``start:stop:Nlin`` for N points.
+    """
+    import numpy as np
+
+    grid = {}
+    for item in items:
+        if "=" not in item or "." not in item.split("=", 1)[0]:
+            raise ValueError(f"grid entry {item!r}: expected component.parameter=v1,v2,... or a:b:Nlog")
+        key, spec = item.split("=", 1)
+        if ":" in spec:
+            a, b, n = spec.split(":")
+            kind = "log" if n.endswith("log") else "lin"
+            k = int(n.rstrip("login"))
+            vals = (np.logspace(np.log10(float(a)), np.log10(float(b)), k) if kind == "log"
+                    else np.linspace(float(a), float(b), k))
+            grid[key] = [float(v) for v in vals]
+        else:
+            grid[key] = [_num(v) for v in spec.split(",")]
+    return grid
+
+
+def _num(v):
+    v = v.strip()
+    if v.lower() in ("true", "false"):
+        return v.lower() == "true"
+    try:
+        return int(v)
+    except ValueError:
+        return float(v)
+
+
+def run_point(point: dict, fmu_dir: str, base: dict | None = None, cycles: float = 1.0, step: float = 20e-6,
+              scheme: str = "gauss-seidel", controller: str = "CascadeController") -> dict:
+    """One grid point: build the system, run it, return its metrics (or its error)."""
+    from camless_fmu.cosim.runner import metrics, simulate_system
+    from camless_fmu.cosim.system import default_system
+
+    row = dict(point)
+    t0 = _time.perf_counter()
+    try:
+        system = default_system(fmu_dir, controller=controller)
+        for key, value in {**(base or {}), **point}.items():
+            comp, name = key.split(".", 1)
+            system.component(comp).parameters[name] = value
+        res = simulate_system(system, step=step, scheme=scheme, cycles=cycles, raise_on_error=False)
+        m = metrics(res)
+        row.update({k: m.get(k) for k in COLUMNS})
+        row["status"] = res.status
+        row["error"] = res.message if res.status != "complete" else ""
+    except Exception as e:  # noqa: BLE001 - a failed point is a row, not the end of the sweep
+        row.update({k: None for k in COLUMNS})
+        row["status"], row["error"] = "failed", f"{type(e).__name__}: {e}"
+    row["wall_time"] = _time.perf_counter() - t0
+    return row
+
+
+def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
+              progress: bool = True, **kw) -> list:
+    """Run the grid on Dask; write ``sweep.csv``, ``sweep.json`` and plots into ``out_dir``."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    from camless_fmu.cosim.runner import ensure_fmus
+
+    fmu_dir = str(Path(fmu_dir).resolve())
+    ensure_fmus(fmu_dir)
+    keys = list(grid)
+    points = [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        import logging
+
+        from camless_fmu.cosim import worker_path
+
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.WARNING,
+                               preload=[worker_path.__file__])
+        client = Client(cluster)
+    t0 = _time.perf_counter()
+    rows = []
+    try:
+        futures = [client.submit(run_point, p, fmu_dir, pure=False, **kw) for p in points]
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(futures), unit="point")
+        for fut in as_completed(futures):
+            try:
+                rows.append(fut.result())
+            except Exception as e:  # noqa: BLE001 - a lost worker: report the point, go on
+                rows.append({"status": "failed", "error": f"{type(e).__name__}: {e}"})
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    wall = _time.perf_counter() - t0
+    order = {json.dumps({k: p[k] for k in keys}, sort_keys=True): i for i, p in enumerate(points)}
+    rows.sort(key=lambda r: order.get(json.dumps({k: r.get(k) for k in keys}, sort_keys=True), 1 << 30))
+    cols = keys + COLUMNS + ["status", "error", "wall_time"]
+    with open(out / "sweep.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    (out / "sweep.json").write_text(json.dumps(dict(grid=grid, wall_time=wall, workers=workers, rows=rows),
+                                               indent=2, default=str))
+    _plots(rows, keys, out)
+    return rows
+
+
+def _plots(rows, keys, out: Path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    for key in keys:
+        others = [k for k in keys if k != key]
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        groups = {}
+        for r in rows:
+            if key not in r:
+                continue
+            groups.setdefault(tuple(r.get(k) for k in others), []).append(r)
+        for g, rs in groups.items():
+            rs = sorted(rs, key=lambda r: r[key])
+            x = np.array([r[key] for r in rs], dtype=float)
+            y = np.array([np.nan if r.get("max_position_error") is None else r["max_position_error"] for r in rs])
+            label = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in zip(others, g))
+            ax.plot(x, y * 1e6, "o-", label=label or None)
+            bad = ~np.isfinite(y)
+            if bad.any():
+                ax.plot(x[bad], np.full(bad.sum(), np.nanmax(y[~bad]) * 1e6 if (~bad).any() else 1.0), "rx")
+        if len(set(r[key] for r in rows if key in r)) > 2 and min(r[key] for r in rows if key in r) > 0:
+            vals = [r[key] for r in rows if key in r]
+            if max(vals) / min(vals) > 20:
+                ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(key)
+        ax.set_ylabel("max position error [um]")
+        ax.grid(True, which="both", alpha=0.3)
+        if len(groups) > 1:
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / f"error_vs_{key.replace('.', '_')}.png", dpi=100)
+        plt.close(fig)

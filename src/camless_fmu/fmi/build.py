@@ -1,0 +1,96 @@
+"""Build the FMUs with pythonfmu: one command, every FMU into ``fmus/``.
+
+An FMU's resources hold only what its script imports of ``camless_fmu``: the package's
+``__init__``, the FMI layer it runs on (``fmi/spec.py``, ``fmi/slave.py``,
+``fmi/model_description.py``), its own spec module and the physics it steps (its core, the
+parameter records, the exact flows). :func:`runtime_files` finds that set by walking the
+``camless_fmu`` imports of the script, statically, so the build, the staleness check of the
+runner and the archive test all use the same list. The FMU then runs without the source tree
+(it needs a Python of the same version with numpy, as every pythonfmu FMU needs its
+interpreter).
+"""
+
+from __future__ import annotations
+
+import ast
+import tempfile
+from pathlib import Path
+
+from camless_fmu.fmi.registry import SPECS
+
+__all__ = ["build_fmus", "runtime_files", "PACKAGE_DIR", "SCRIPTS_DIR", "DEFAULT_FMU_DIR"]
+
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+SCRIPTS_DIR = PACKAGE_DIR / "fmi" / "scripts"
+DEFAULT_FMU_DIR = Path("fmus")
+
+
+def _module_file(name: str) -> Path:
+    """The source file of the ``camless_fmu`` module ``name`` (a package: its ``__init__``)."""
+    rel = Path(*name.split(".")[1:])
+    pkg = PACKAGE_DIR / rel / "__init__.py"
+    return pkg if pkg.exists() else PACKAGE_DIR / rel.with_suffix(".py")
+
+
+def _imports(path: Path) -> set[str]:
+    """The ``camless_fmu`` modules a source file imports, at any depth of its code."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            if node.module.split(".")[0] == "camless_fmu":
+                found.add(node.module)
+                for a in node.names:  # ``from camless_fmu import x``: x may be a module
+                    sub = f"{node.module}.{a.name}"
+                    if _module_file(sub).exists():
+                        found.add(sub)
+        elif isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name.split(".")[0] == "camless_fmu")
+    return found
+
+
+def runtime_files(model_name: str) -> dict[str, Path]:
+    """Archive name under ``resources/`` -> source file, for what the FMU's script imports."""
+    script = SCRIPTS_DIR / f"{model_name}.py"
+    if not script.exists():
+        raise ValueError(f"no FMU script for {model_name!r} in {SCRIPTS_DIR}")
+    todo, seen = list(_imports(script)), set()
+    while todo:
+        mod = todo.pop()
+        parts = mod.split(".")
+        for i in range(1, len(parts) + 1):  # parent packages are imported first
+            name = ".".join(parts[:i])
+            if name in seen:
+                continue
+            seen.add(name)
+            f = _module_file(name)
+            if not f.exists():
+                raise ValueError(f"{script.name} imports {name}, which has no source file")
+            todo.extend(_imports(f))
+    files = {}
+    for name in sorted(seen):
+        f = _module_file(name)
+        files["camless_fmu/" + f.relative_to(PACKAGE_DIR).as_posix()] = f
+    return files
+
+
+def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = True) -> list[Path]:
+    """Build the FMUs named (default: all) into ``dest``; returns the .fmu paths."""
+    from pythonfmu import FmuBuilder
+
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    names = list(SPECS) if names is None else list(names)
+    unknown = sorted(set(names) - set(SPECS))
+    if unknown:
+        raise ValueError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(SPECS)}")
+    out = []
+    for name in names:
+        with tempfile.TemporaryDirectory(prefix="camless_build_") as tmp:
+            pkg = Path(tmp) / "camless_fmu"
+            for arc, src in runtime_files(name).items():
+                target = Path(tmp) / arc
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_bytes(src.read_bytes())
+            fmu = FmuBuilder.build_FMU(SCRIPTS_DIR / f"{name}.py", dest=dest, project_files=[pkg])
+            out.append(Path(fmu))
+    return out

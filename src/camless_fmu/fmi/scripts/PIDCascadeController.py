@@ -1,0 +1,11 @@
+"""FMU entry point for pythonfmu: PIDCascadeController (see camless_fmu.fmi.specs.controllers.PID)."""
+
+from camless_fmu.fmi.slave import CamlessSlave as Fmi2Slave, hold_script_namespace
+from camless_fmu.fmi.specs.controllers import PID
+
+
+hold_script_namespace(globals())  # works around a reference-count bug of pythonfmu 0.7
+
+
+class PIDCascadeController(Fmi2Slave):
+    spec = PID

@@ -1,0 +1,11 @@
+"""FMU entry point for pythonfmu: PositionSensor (see camless_fmu.fmi.specs.sensor.SENSOR)."""
+
+from camless_fmu.fmi.slave import CamlessSlave as Fmi2Slave, hold_script_namespace
+from camless_fmu.fmi.specs.sensor import SENSOR
+
+
+hold_script_namespace(globals())  # works around a reference-count bug of pythonfmu 0.7
+
+
+class PositionSensor(Fmi2Slave):
+    spec = SENSOR

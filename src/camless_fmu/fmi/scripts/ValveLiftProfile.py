@@ -1,0 +1,11 @@
+"""FMU entry point for pythonfmu: ValveLiftProfile (see camless_fmu.fmi.specs.lift.LIFT)."""
+
+from camless_fmu.fmi.slave import CamlessSlave as Fmi2Slave, hold_script_namespace
+from camless_fmu.fmi.specs.lift import LIFT
+
+
+hold_script_namespace(globals())  # works around a reference-count bug of pythonfmu 0.7
+
+
+class ValveLiftProfile(Fmi2Slave):
+    spec = LIFT

@@ -1,0 +1,1 @@
+"""One spec module per FMU. Empty on purpose: an FMU imports its own spec module only."""

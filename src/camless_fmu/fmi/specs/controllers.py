@@ -1,0 +1,81 @@
+"""The CascadeController and PIDCascadeController FMUs: the same ports, two laws."""
+
+from __future__ import annotations
+
+from camless_fmu.fmi.spec import FmuSpec, Port
+from camless_fmu.physics.controller import CascadeController, PIDCascadeController
+from camless_fmu.physics.params import ControllerModel, ControllerParams, PIDParams
+
+__all__ = ["CASCADE", "PID"]
+
+# -- controllers --------------------------------------------------------------------------------
+class _CtrlCore:
+    def __init__(self, ctrl):
+        self.ctrl = ctrl
+        self.t0 = 0.0
+
+    def get_state(self):
+        return dict(ctrl=self.ctrl.get_state(), t0=self.t0)
+
+    def set_state(self, s):
+        self.ctrl.set_state(s["ctrl"])
+        self.t0 = s["t0"]
+
+
+def _ctrl_read(c):
+    k = c.ctrl
+    return [k.V_in, k.Q_th_ref, k.x_sk_ref, k.x_p_ref, k.s_outer, k.s_inner, k.q, k.F_gas_model,
+            1.0 if k.saturated else 0.0, getattr(k, "p_hat", 0.0)]
+
+
+def _ctrl_init(c, u, t0):
+    c.t0 = t0
+    c.ctrl.reset()
+    c.ctrl.V_in = min(max(0.0, c.ctrl.p.V_min), c.ctrl.p.V_max)
+
+
+def _ctrl_check(c, t, h):
+    c.ctrl.check_step(t - c.t0, h)
+
+
+def _ctrl_step(c, u, t, h):
+    if c.ctrl.on_grid(t - c.t0):
+        c.ctrl.sample(*u)
+    return _ctrl_read(c)
+
+
+_CTRL_INPUTS = [Port("x_v_ref", "m", "desired valve lift"),
+                Port("v_v_ref", "m/s", "desired valve velocity"),
+                Port("a_v_ref", "m/s2", "desired valve acceleration"),
+                Port("x_v", "m", "measured valve position"),
+                Port("v_v", "m/s", "measured valve velocity"),
+                Port("x_p", "m", "measured piezo position"),
+                Port("v_p", "m/s", "measured piezo velocity")]
+_CTRL_OUTPUTS = [Port("V_in", "V", "drive voltage, held over each sampling period"),
+                 Port("Q_th_ref", "m3/s", "flow demanded by the outer law"),
+                 Port("x_sk_ref", "m", "servo position demanded (inversion block)"),
+                 Port("x_p_ref", "m", "piezo position demanded"),
+                 Port("s_outer", "m/s2", "sliding variable (or error) of the outer loop"),
+                 Port("s_inner", "m/s", "sliding variable (or error) of the inner loop"),
+                 Port("q", "", "hysteresis branch: 1 lower (rising), 2 upper (falling)", kind="int"),
+                 Port("F_gas_model", "N", "gas force assumed by the feed-forward"),
+                 Port("saturated", "", "1 when V_in is at a voltage limit"),
+                 Port("p_hat", "Pa", "estimated load pressure")]
+
+CASCADE = FmuSpec(
+    model_name="CascadeController",
+    description="Discrete cascade of two Lyapunov (sliding-surface) laws sampled at Ts, Backward or "
+                "Forward Euler, with hysteresis switching compensation (eqs. 23-42, 62, corrected)",
+    params=[("", ControllerParams), ("model.", ControllerModel)],
+    inputs=_CTRL_INPUTS, outputs=_CTRL_OUTPUTS,
+    create=lambda r: _CtrlCore(CascadeController(r[""], r["model."])),
+    initialize=_ctrl_init, step=_ctrl_step, read=_ctrl_read, check_step=_ctrl_check)
+
+PID = FmuSpec(
+    model_name="PIDCascadeController",
+    description="PID-PID cascade with feed-forward and hysteresis switching compensation, sampled at Ts "
+                "(same ports as CascadeController)",
+    params=[("", PIDParams), ("model.", ControllerModel)],
+    inputs=_CTRL_INPUTS, outputs=_CTRL_OUTPUTS,
+    create=lambda r: _CtrlCore(PIDCascadeController(r[""], r["model."])),
+    initialize=_ctrl_init, step=_ctrl_step, read=_ctrl_read, check_step=_ctrl_check)

@@ -1,0 +1,376 @@
+"""Discrete cascade controller: two Lyapunov (sliding-surface) laws, and a PID-PID cascade.
+
+Structure (Fig. 8): the outer law computes the oil flow Q_th that makes the valve follow the
+lift profile; the inversion block turns Q_th into the servo position it needs through the
+plant's flow law, x_SK,ref = x_null + Q_th / K_q, hence x_p,ref = x_SK,ref / W; the inner law
+computes the drive voltage that makes the piezo/servo mechanics follow x_p,ref.
+
+Both laws have the same form. For a model x' = A x + B (u + c) with the sliding variable
+``s = G (x_d - x)``, ``G = [lambda, 1]`` (eqs. 23-25), the Lyapunov function V = s^2/2 decreases
+as V' = -eta s^2 when s' = -eta s (eqs. 26-31), which gives (eqs. 32-35 with the signs
+corrected)::
+
+    u = (G B)^-1 G (x_d' - A x + eta (x_d - x)) - c
+
+Sampled at Ts, the sliding dynamics s' = -eta s are discretised:
+
+* Forward Euler, s(k+1) = (1 - eta Ts) s(k): the law above with eta; stable only for
+  eta < 2/Ts (eq. 39);
+* Backward Euler, s(k+1) = s(k) / (1 + eta Ts): the law above with
+  eta_BE = eta / (1 + eta Ts) < 1/Ts; contracting for every eta > 0 (eq. 41).
+
+The reference derivative x_d' is a backward difference (x_d(k) - x_d(k-1))/Ts where it is not
+given analytically, as in eq. (42).
+
+Inner loop (piezo/servo mechanics, eqs. 16-22 corrected): x = [x_p, v_p]::
+
+    A_n = [[0, 1], [-c_n/a_n, -b_n/a_n]],  B_n = [0, K_x b / a_n],  u = V_in,  c = a (-1)^q / b
+
+with the hysteresis bounds of eqs. (11)-(13), dx_p = -a + b V_in while the voltage rises (lower
+branch, q = 1) and dx_p = a + b V_in while it falls (upper branch, q = 2). The law gives the
+P-layer voltage u it needs and V_in = u - (-1)^q a/b; the branch is decided from u against a play
+operator of width 2 a/b run on the applied voltages (the band's actual state), with a deadband.
+An integral term kappa int(e) is added to the inner surface. (The paper's a(-1)^q / (3 K_x b)
+carries a stray factor 3 and a K_x that belongs to B_n.)
+
+Outer loop (valve): x = [x_v, v_v, a_v], tracking the position (Fig. 10), with the third-order
+surface s = lambda^2 e_x + 2 lambda e_v + e_a, relative degree one to the flow through the model
+of Fig. 7 with the force terms (eq. 55 extended)::
+
+    a_m a_v' + b_m a_v + c_m v_v = d_m Q_th - V_M (F_gas + T_H dF_gas/dt)
+
+so A and B of the law come from (a_m, b_m, c_m, d_m) of eqs. (50)-(53) and the modelled gas force
+is fed forward. The acceleration a_v is the backward difference of the measured velocity (or,
+optionally, from an observer of (v, p) on the same model). The inversion block gives the servo
+and piezo references; only the feed-forward part of the flow (the law along the reference) is
+differenced for the inner reference's velocity and acceleration. Dwell (reference at rest, valve
+seated): a small closing opening holds the valve; landing: a valve still open is set down at a
+set speed. Every model mismatch and the neglected dynamics are the cancellation error Delta of
+eq. (37). See docs/model.md, section 5, for the derivation and the deviations from the paper.
+"""
+
+from __future__ import annotations
+
+import math
+
+from camless_fmu.physics.params import ControllerModel, ControllerParams, PIDParams
+
+__all__ = ["CascadeController", "PIDCascadeController"]
+
+
+class _Sampled:
+    """Sampling-grid bookkeeping shared by both controllers."""
+
+    def _init_sampling(self, Ts: float):
+        self.Ts = Ts
+        self.k = 0            # samples taken
+        self.V_in = 0.0
+
+    def _compensate(self, u: float) -> float:
+        """Drive voltage that gives the P-layer voltage ``u`` through the hysteresis bounds.
+
+        Eqs. (11)-(13): on the lower bound (q = 1, rising) the stroke is b (V_in - a/b), on the
+        upper one (q = 2, falling) b (V_in + a/b), so V_in = u - (-1)^q a/b. The branch follows
+        the desired motion relative to where the band stands now: ``y`` is the P-layer voltage
+        the bounds give for the voltages applied so far (a play of width 2 a/b, the same the
+        sandwich model produces). The branch changes only when ``u`` leaves ``y`` by more than
+        ``branch_deadband`` a/b, so small wiggles of a demand that carries feedback do not flip
+        the switching term (a 2 a/b voltage step).
+        """
+        Vh = self.m.a_hyst / self.m.b_hyst
+        if self.y_play is None:
+            self.y_play = 0.0
+        d = self.p.branch_deadband * Vh
+        if u > self.y_play + d:
+            self.q = 1
+        elif u < self.y_play - d:
+            self.q = 2
+        if not self.p.hysteresis_compensation:
+            return u
+        return u - (-1) ** self.q * Vh
+
+    def _drive(self, u: float) -> float:
+        """The output stage of both laws: hysteresis switching, voltage limits, sample count."""
+        p = self.p
+        V = self._compensate(u)
+        V_sat = min(max(V, p.V_min), p.V_max)
+        self._track_play(V_sat)
+        self.saturated = V_sat != V
+        self.V_in = V_sat
+        self.k += 1
+        return V_sat
+
+    def _track_play(self, V: float):
+        """Move the modelled band with the voltage actually applied (after saturation)."""
+        Vh = self.m.a_hyst / self.m.b_hyst
+        y = 0.0 if self.y_play is None else self.y_play
+        if V - y > Vh:
+            y = V - Vh
+        elif y - V > Vh:
+            y = V + Vh
+        self.y_play = y
+
+    def on_grid(self, t: float) -> bool:
+        """True when ``t`` is a sampling instant (to 1e-9 of a sample)."""
+        n = t / self.Ts
+        return abs(n - round(n)) < 1e-6
+
+    def check_step(self, t: float, h: float):
+        """Raise ``ValueError`` unless the step [t, t+h] starts on the grid or lies inside one sample."""
+        ratio = self.Ts / h
+        if h <= 0 or not math.isfinite(h):
+            raise ValueError(f"communication step {h!r} s must be positive")
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(
+                f"communication step {h:.6g} s does not divide the sampling time Ts = {self.Ts:.6g} s; "
+                "the controller can only run with steps Ts/n")
+
+
+class CascadeController(_Sampled):
+    """The paper's cascade of two sampled Lyapunov laws (Backward or Forward Euler)."""
+
+    INPUTS = ("x_v_ref", "v_v_ref", "a_v_ref", "x_v", "v_v", "x_p", "v_p")
+
+    def __init__(self, params: ControllerParams | None = None, model: ControllerModel | None = None):
+        self.p = params or ControllerParams()
+        self.m = model or ControllerModel()
+        self._init_sampling(self.p.Ts)
+        self.reset()
+
+    def reset(self):
+        self.k = 0
+        self.V_in = 0.0
+        self.q = 1
+        self.x_p_ref_prev = None
+        self.v_p_ref_prev = 0.0
+        self.gas_armed = True
+        self.Q_th_ref = 0.0
+        self.x_sk_ref = 0.0
+        self.x_p_ref = 0.0
+        self.s_outer = 0.0
+        self.s_inner = 0.0
+        self.F_gas_model = 0.0
+        self.saturated = False
+        self.a_ref_prev = None
+        self.p_hat = 0.0
+        self.v_hat = 0.0
+        self.y_play = None
+        self.holding = False
+        self.e_int = 0.0
+        self.ex_int = 0.0
+        self.v_prev = None
+        self.meas_prev = None
+        self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
+
+    def _update_pressure(self, x_p: float, v_v: float, x_v: float, F_gas: float):
+        """Observer of (v_v, p) on the model of Fig. 7 with the measured velocity as output.
+
+        Prediction over the last sample (Euler, Ts << T_H) with the flow from the measured servo
+        position W x_p, corrected by the velocity innovation with gains that place both observer
+        poles at -omega_obs. Seated (x_v < 1 um) the innovation is off: the seat, not the
+        pressure, holds the valve.
+        """
+        m, Ts = self.m, self.Ts
+        if self.meas_prev is not None:
+            xp0, vv0, F0, seated = self.meas_prev
+            Q = self.Q_th_ref if self.p.observer_flow == 0 else m.K_q * (m.W * 0.5 * (xp0 + x_p) - m.x_sk_null)
+            v_mean = 0.5 * (vv0 + v_v)
+            innov = 0.0 if seated else vv0 - self.v_hat
+            dv = (m.V_M * (m.A_AK * self.p_hat - F0) - self.v_hat) / m.T_M + self._L1 * innov
+            dp = (m.V_H * (Q - (m.A_AK + m.K2Lidx) * v_mean) - self.p_hat) / m.T_H + self._L2 * innov
+            self.v_hat = 0.0 if seated else self.v_hat + Ts * dv
+            self.p_hat = min(max(self.p_hat + Ts * dp, -m.p_S), m.p_S)
+        self.meas_prev = (x_p, v_v, F_gas, x_v < 1e-6)
+
+    def _observer_gains(self, omega: float):
+        m = self.m
+        L1 = 2.0 * omega - 1.0 / m.T_M - 1.0 / m.T_H
+        L2 = (omega * omega - (1.0 / m.T_M + L1) / m.T_H) * m.T_M / (m.V_M * m.A_AK)
+        return L1, L2
+
+    def get_state(self) -> dict:
+        return {k: getattr(self, k) for k in self._STATE}
+
+    def set_state(self, s: dict):
+        for k in self._STATE:
+            setattr(self, k, s[k])
+
+    _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
+              "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
+              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev")
+
+    def _eta(self, eta: float) -> float:
+        Ts = self.Ts
+        return eta / (1.0 + eta * Ts) if self.p.method == 0 else eta
+
+    def gas_model(self, x_v: float, v_ref: float) -> float:
+        """Modelled gas force: armed while seated, dropped once the reference closes the valve."""
+        m = self.m
+        if x_v <= 1e-6 and v_ref >= 0.0:
+            self.gas_armed = True
+        elif v_ref < 0.0:
+            self.gas_armed = False
+        if not (self.gas_armed and self.p.gas_feedforward):
+            return 0.0
+        return m.F_gas_peak * math.exp(-max(x_v, 0.0) / m.x_gas)
+
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
+        """One sample: measurements and reference at t_k in, drive voltage V_in(k) out."""
+        m, p, Ts = self.m, self.p, self.Ts
+        # Pressure estimate: the model's pressure block driven by the measured servo position
+        # (W x_p) and valve velocity of the last sample, integrated exactly over Ts.
+        F_gas = self.gas_model(x_v, v_v_ref)
+        self._update_pressure(x_p, v_v, x_v, F_gas)
+        # Outer law on x = [x_v, v_v, a_v], a_v from the mechanical block and the pressure estimate.
+        self.F_gas_model = F_gas
+        dF_gas = -F_gas * v_v / m.x_gas
+        if p.accel_estimate == 1 and self.v_prev is not None and not (x_v <= p.seat_band):
+            # Backward difference of the measured velocity (model-free, half a sample late).
+            a_hat = (v_v - self.v_prev) / Ts
+        else:
+            a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
+        self.v_prev = v_v
+        j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / Ts
+        self.a_ref_prev = a_v_ref
+        lam = p.lambda_outer
+        e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
+        if x_v_ref <= 0.0 and v_v_ref == 0.0 and x_v > 0.0:
+            # Landing: the reference is back on the seat but the valve is not; approach the seat
+            # at the landing speed instead of creeping towards it exponentially.
+            e_x, e_v = 0.0, -p.landing_speed - v_v
+        kappa = p.integral_outer * lam ** 3 / 8.0
+        if not self.saturated and not self.holding:
+            self.ex_int += Ts * e_x
+        s_o = lam * lam * e_x + 2.0 * lam * e_v + e_a + kappa * self.ex_int
+        a_m, b_m, c_m, d_m = m.T_H * m.T_M, m.T_H + m.T_M, m.c_m, m.d_m
+        Q = (a_m * (j_ref + lam * lam * e_v + 2.0 * lam * e_a + kappa * e_x + self._eta(p.eta_outer) * s_o)
+             + c_m * v_v + b_m * a_hat + m.V_M * (F_gas + m.T_H * dF_gas)) / d_m
+        # The feed-forward part alone (the same law along the reference, s = 0): the smooth
+        # part of the demand, whose derivatives the inner law may take.
+        F_ff = self._gas_force(x_v_ref)
+        Q_ff = (a_m * j_ref + b_m * a_v_ref + c_m * v_v_ref
+                + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
+        if x_v_ref <= 0.0 and v_v_ref == 0.0 and x_v <= p.seat_band:
+            # Dwell with the valve on its seat: hold it there with a small closing flow (the law
+            # itself would read the seat reaction as a missing acceleration and lift the valve).
+            Q = Q_ff = -m.K_q * p.hold_opening
+            s_o = 0.0
+            self.ex_int = 0.0
+            self.holding = True
+        else:
+            self.holding = False
+        self.s_outer = s_o
+        self.Q_th_ref = Q
+        # Inversion block: flow -> servo position -> piezo position.
+        self.x_sk_ref = m.x_sk_null + Q / m.K_q
+        x_ref = self.x_sk_ref / m.W
+        self.x_p_ref = x_ref
+        return self.inner(x_ref, x_p, v_p, (m.x_sk_null + Q_ff / m.K_q) / m.W)
+
+    def _gas_force(self, x: float) -> float:
+        m = self.m
+        if not (self.gas_armed and self.p.gas_feedforward):
+            return 0.0
+        return m.F_gas_peak * math.exp(-max(x, 0.0) / m.x_gas)
+
+    def inner(self, x_ref: float, x_p: float, v_p: float, x_ff: float | None = None) -> float:
+        """Inner law: piezo position reference and measurement -> drive voltage V_in(k).
+
+        ``x_ff`` is the feed-forward part of the reference: its backward differences give the
+        reference velocity and acceleration (differencing the feedback part would amplify the
+        measurement content of the outer loop). Default: ``x_ref`` itself.
+        """
+        m, p, Ts = self.m, self.p, self.Ts
+        x_ff = x_ref if x_ff is None else x_ff
+        if self.x_p_ref_prev is None:
+            v_ref = 0.0
+        else:
+            v_ref = (x_ff - self.x_p_ref_prev) / Ts
+        a_ref = p.inner_accel_ff * (v_ref - self.v_p_ref_prev) / Ts if self.x_p_ref_prev is not None else 0.0
+        self.x_p_ref_prev, self.v_p_ref_prev = x_ff, v_ref
+        lam = p.lambda_inner
+        kappa = p.integral_inner * lam * lam / 4.0
+        e = x_ref - x_p
+        if not self.saturated:
+            self.e_int += Ts * e
+        s_i = lam * e + (v_ref - v_p) + kappa * self.e_int
+        gb_i = m.K_x * m.b_hyst / m.a_n
+        GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
+        V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(p.eta_inner) * s_i) / gb_i
+        self.s_inner = s_i
+        return self._drive(V)
+
+
+class PIDCascadeController(_Sampled):
+    """PID-PID cascade with feed-forward (the structure named in the paper's introduction).
+
+    Outer PID on the valve position gives a velocity correction; with the velocity feed-forward
+    and the model's flow gain it gives the flow; the same inversion block gives x_p,ref; the
+    inner PID on the piezo position plus the static model inverse (c_n x_p,ref / (K_x b)) and the
+    hysteresis switching feed-forward gives the voltage. Integrators are clamped when the voltage
+    saturates (anti-windup by conditional integration).
+    """
+
+    INPUTS = CascadeController.INPUTS
+
+    def __init__(self, params: PIDParams | None = None, model: ControllerModel | None = None):
+        self.p = params or PIDParams()
+        self.m = model or ControllerModel()
+        self._init_sampling(self.p.Ts)
+        self.reset()
+
+    _STATE = ("k", "V_in", "q", "i_outer", "i_inner", "x_p_ref_prev", "gas_armed", "Q_th_ref",
+              "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "y_play")
+
+    get_state = CascadeController.get_state
+    set_state = CascadeController.set_state
+    gas_model = CascadeController.gas_model
+
+    def reset(self):
+        self.k = 0
+        self.V_in = 0.0
+        self.q = 1
+        self.i_outer = 0.0
+        self.i_inner = 0.0
+        self.x_p_ref_prev = None
+        self.gas_armed = True
+        self.Q_th_ref = self.x_sk_ref = self.x_p_ref = 0.0
+        self.s_outer = self.s_inner = 0.0
+        self.F_gas_model = 0.0
+        self.saturated = False
+        self.y_play = None
+
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
+        m, p, Ts = self.m, self.p, self.Ts
+        F_gas = self.gas_model(x_v, v_v_ref)
+        self.F_gas_model = F_gas
+        e_x, e_v = x_v_ref - x_v, v_v_ref - v_v
+        if not self.saturated:
+            self.i_outer += Ts * e_x
+        v_cmd = v_v_ref + p.kp_outer * e_x + p.ki_outer * self.i_outer + p.kd_outer * e_v
+        resting = x_v_ref <= 0.0 and v_v_ref == 0.0
+        if resting and x_v > p.seat_band:
+            # landing: set the valve down at the landing speed
+            v_cmd = -p.landing_speed + p.kd_outer * (-p.landing_speed - v_v)
+            self.i_outer = 0.0
+        # Flow feed-forward from the steady state of (49) plus the acceleration and gas terms.
+        Q = (m.c_m * v_cmd + m.T_M * a_v_ref + m.V_M * F_gas) / m.d_m
+        if resting and x_v <= p.seat_band:
+            Q = -m.K_q * p.hold_opening
+            self.i_outer = 0.0
+        self.s_outer = e_x
+        self.Q_th_ref = Q
+        self.x_sk_ref = m.x_sk_null + Q / m.K_q
+        x_ref = self.x_sk_ref / m.W
+        self.x_p_ref = x_ref
+        v_ref = 0.0 if self.x_p_ref_prev is None else (x_ref - self.x_p_ref_prev) / Ts
+        self.x_p_ref_prev = x_ref
+        e_p = x_ref - x_p
+        if not self.saturated:
+            self.i_inner += Ts * e_p
+        # PID correction as an extra free-stroke command, through the static model inverse
+        # c_n x + b_n x' = K_x (b V + (-1)^q a).
+        dx_cmd = p.kp_inner * e_p + p.ki_inner * self.i_inner + p.kd_inner * (v_ref - v_p)
+        V = (m.c_n * (x_ref + dx_cmd) + m.b_n * v_ref) / (m.K_x * m.b_hyst)
+        self.s_inner = e_p
+        return self._drive(V)

@@ -1,0 +1,126 @@
+"""The package by layer, lean FMU archives, and an FMU runtime without scipy."""
+
+import ast
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from camless_fmu.fmi.build import runtime_files
+from camless_fmu.fmi.registry import SPECS
+
+PKG = Path(__file__).resolve().parents[1] / "src" / "camless_fmu"
+#: each layer may import the layers listed before it (and itself)
+LAYERS = ["physics", "fmi", "cosim", "analysis", "cli"]
+
+
+def _layer(module: str) -> str | None:
+    parts = module.split(".")
+    if parts[0] != "camless_fmu" or len(parts) == 1:
+        return None
+    return parts[1]
+
+
+def _imports(path: Path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            if node.level:
+                raise AssertionError(f"{path}: relative import of {node.module!r}; use absolute imports")
+            yield node.module, node.lineno
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                yield a.name, node.lineno
+
+
+def test_no_import_from_a_lower_layer_to_a_higher_one():
+    bad = []
+    for f in PKG.rglob("*.py"):
+        rel = f.relative_to(PKG)
+        own = rel.parts[0].removesuffix(".py") if len(rel.parts) > 1 or rel.stem == "cli" else None
+        if own not in LAYERS:
+            continue
+        for mod, line in _imports(f):
+            target = _layer(mod)
+            if target in LAYERS and LAYERS.index(target) > LAYERS.index(own):
+                bad.append(f"{rel}:{line} ({own}) imports {mod} ({target})")
+    assert not bad, "imports running up the layers:\n" + "\n".join(bad)
+
+
+def test_physics_knows_nothing_of_fmi():
+    for f in (PKG / "physics").rglob("*.py"):
+        for mod, line in _imports(f):
+            assert mod.split(".")[0] not in ("pythonfmu", "fmpy", "pythonfmu3"), f"{f.name}:{line} imports {mod}"
+
+
+def test_no_module_over_about_400_lines():
+    long = {str(f.relative_to(PKG)): n for f in PKG.rglob("*.py")
+            if (n := len(f.read_text().splitlines())) > 420}
+    assert not long, long
+
+
+@pytest.mark.parametrize("name", sorted(SPECS))
+def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
+    """The archive lists its own core and the FMI layer; a clean interpreter with only the
+    resources on its path imports the FMU's script and uses every shipped module, and scipy
+    is not among the modules loaded."""
+    with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
+        shipped = sorted(n[len("resources/"):] for n in z.namelist()
+                         if n.startswith("resources/camless_fmu/") and n.endswith(".py"))
+        size = sum(i.file_size for i in z.infolist() if i.filename.startswith("resources/"))
+        z.extractall(tmp_path)
+    assert shipped == sorted(runtime_files(name))
+    for forbidden in ("cosim/", "analysis/", "cli.py", "registry.py", "build.py"):
+        assert not any(forbidden in s for s in shipped), (name, forbidden)
+    assert size < 150_000, f"{name}: {size} bytes of resources"
+    resources = tmp_path / "resources"
+    script = next(p for p in resources.glob("*.py"))
+    code = (
+        "import sys, json, runpy\n"
+        f"sys.path[:] = [{str(resources)!r}] + [p for p in sys.path if 'site-packages' in p or 'lib/python' in p and 'src' not in p]\n"
+        f"runpy.run_path({str(script)!r})\n"
+        "mods = sorted(m for m in sys.modules if m.startswith('camless_fmu'))\n"
+        "files = sorted(getattr(sys.modules[m], '__file__', '') for m in mods)\n"
+        "print(json.dumps(dict(files=files, scipy=any(m == 'scipy' or m.startswith('scipy.') for m in sys.modules))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout.strip().splitlines()[-1])
+    used = sorted(str(Path(f).relative_to(resources)) for f in info["files"])
+    assert used == shipped, f"{name}: shipped but not imported: {sorted(set(shipped) - set(used))}"
+    assert not info["scipy"], f"{name} imports scipy at run time"
+
+
+def test_own_matrix_exponential_matches_scipy_and_a_40_digit_reference():
+    from scipy.linalg import expm as scipy_expm
+    import mpmath
+
+    from camless_fmu.physics.hydraulic import HydraulicPlant
+    from camless_fmu.physics.linear import expm
+    from camless_fmu.physics.servo import ServoValve
+
+    mpmath.mp.dps = 40
+    mats = [HydraulicPlant().free.A, ServoValve().flow.A, np.array([[0.0, 1.0], [0.0, 0.0]]),
+            np.array([[-2.0, 1.0, 0.0], [0.0, -2.0, 1.0], [0.0, 0.0, -2.0]])]  # defective
+    rng = np.random.default_rng(1)
+    mats += [rng.normal(size=(4, 4)) * 3.0 for _ in range(3)]
+    for A in mats:
+        n = A.shape[0]
+        for h in (1e-7, 20e-6, 1e-4, 1e-3, 1.0):
+            M = np.zeros((2 * n, 2 * n))
+            M[:n, :n] = A * h
+            M[:n, n:] = np.eye(n) * h
+            if np.abs(M).max() > 50:
+                continue
+            ref = np.array(mpmath.expm(mpmath.matrix(M.tolist())).tolist(), dtype=float)
+            scale = np.abs(ref).max(axis=1, keepdims=True)
+            mine = expm(M)
+            assert np.max(np.abs(mine - ref) / scale) < 1e-13, (A, h)
+            assert np.max(np.abs(mine - scipy_expm(M)) / scale) < 1e-9, (A, h)
+    assert np.allclose(expm(np.zeros((3, 3))), np.eye(3))
+    with pytest.raises(ValueError, match="square"):
+        expm(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="NaN"):
+        expm(np.array([[np.nan]]))
