@@ -9,7 +9,7 @@ import pytest
 from scipy import signal
 
 from camless_fmu.fmi.registry import SPECS
-from camless_fmu.physics.params import HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
+from camless_fmu.physics.params import hold_point, HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
 
 NAMES = ["PiezoElectrical", "MechanicalServoValve", "HydraulicValvePlant", "ValveLiftProfile",
          "CascadeController", "PIDCascadeController"]
@@ -49,6 +49,7 @@ def test_piezo_step_response_is_the_series_rc_solution(fmu, runner):
     # R_0 in series with C_a and C_z: V_z = V C_s/C_z (1 - exp(-t/(R_0 C_s))).
     p = PiezoElectricalParams(V_h=50.0, R_0=2.0, R_a_high=1e12)
     r = runner(fmu("PiezoElectrical"), dict(V_h=p.V_h, R_0=p.R_0, R_a_high=p.R_a_high))
+    r.set(V_in=0.0)          # uncharged at V_in = 0 (the default start is the hold voltage)
     r.init_done()
     V, h = 10.0, 20e-6
     C_s = p.C_a * p.C_z / (p.C_a + p.C_z)
@@ -95,6 +96,7 @@ def test_hysteresis_loop_width(fmu, runner, model):
 def test_servo_step_response_and_eigenfrequency(fmu, runner):
     p = ServoValveParams()
     r = runner(fmu("MechanicalServoValve"))
+    r.set(dx_p=0.0)          # at rest at zero stroke (the default start is the hold point)
     r.init_done()
     d = 30e-6
     wn = math.sqrt(p.c_n / p.a_n)
@@ -266,7 +268,7 @@ def test_several_instances_and_reset(fmu, runner):
     a.f.setupExperiment(startTime=0.0)
     a.f.enterInitializationMode()
     a.f.exitInitializationMode()
-    assert a.get("x_p") == 0.0
+    assert a.get("x_p") == pytest.approx(hold_point()["x_p"], rel=1e-12)   # back at its start
 
 
 @pytest.mark.parametrize("name", NAMES + ["PositionSensor"])

@@ -58,6 +58,8 @@ def test_backward_euler_gain_of_the_realisable_law():
 def test_hysteresis_switching_follows_the_band_with_a_deadband():
     c = CascadeController()
     Vh = c.m.a_hyst / c.m.b_hyst
+    assert c.holding and c.q == 1 and c.y_play == pytest.approx(c.V_in - Vh)  # hold equilibrium start
+    c.holding, c.y_play = False, None                            # an event, from an uncharged band
     V = [c._compensate(u) for u in (20.0, 40.0, 60.0)]
     for v in V:
         c._track_play(v)
@@ -67,6 +69,9 @@ def test_hysteresis_switching_follows_the_band_with_a_deadband():
     assert c.q == 1
     V = c._compensate(50.0)                                      # a real reversal
     assert c.q == 2 and V == pytest.approx(50.0 - Vh)
+    c.holding = True                                             # holding the seated valve:
+    assert c._compensate(40.0) == pytest.approx(40.0 + Vh) and c.q == 1   # the rising branch, once
+    assert c._compensate(20.0) == pytest.approx(20.0 + Vh) and c.q == 1   # and no flip after it
 
 
 # -- closed loop on the co-simulated FMUs -----------------------------------------------------------

@@ -75,8 +75,9 @@ def test_ssp_round_trip_and_fmpy_simulate_ssp(fmu_dir, tmp_path, drive):
     assert set(back.connections) == set(system.connections)
     stop = 5e-3 if drive == "constant" else 0.015
     # fmpy starts every connection at 0; this master normally starts them at the initial
-    # outputs (here V_in = 90 V from the start). Compared with fmpy's start:
-    ours = run_system(back, scheme="jacobi", stop=stop, propagate_init=(drive != "constant"))
+    # outputs (the hold equilibrium). Compared with fmpy's start (a zero drive voltage in the
+    # first step, a transient that the hold equilibrium otherwise avoids):
+    ours = run_system(back, scheme="jacobi", stop=stop, propagate_init=False)
     theirs = simulate_ssp(str(ssp), stop_time=stop, step_size=20e-6, parameter_set=_fmpy_parameter_set(back))
     # fmpy's rows carry the time before the step and the values after it
     n = min(len(theirs), len(ours.time) - 1)
@@ -86,10 +87,8 @@ def test_ssp_round_trip_and_fmpy_simulate_ssp(fmu_dir, tmp_path, drive):
         # measured: 1.0e-9 m (the lift-off instant located on slightly different floats)
         np.testing.assert_allclose(x_fmpy, x_ours, rtol=0, atol=1e-6 * LIFT)
     else:
-        # Jacobi delays every connection by a step, four around the loop: the loop tuned for
-        # Gauss-Seidel rings against the voltage limits and amplifies differences of 1e-11
-        # (fmpy keeps time as a running sum). The runs agree in what they achieve, not sample
-        # by sample.
+        # fmpy keeps time as a running sum: differences of 1e-11 s in the sample times, which
+        # the closed loop amplifies. The runs agree in what they achieve, not sample by sample.
         e_f = np.abs(x_fmpy - theirs["lift.x_v_ref"][:n]).max()
         e_o = np.abs(x_ours - ours["lift.x_v_ref"][1:n + 1]).max()
         assert e_f == pytest.approx(e_o, rel=0.3)

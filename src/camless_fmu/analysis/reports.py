@@ -35,6 +35,13 @@ __all__ = ["REPORTS", "run_report"]
 LIFT = 8e-3
 
 
+
+def landing_text(m: dict) -> str:
+    """The seating velocity [m/s], or 'not landed (x um)' for a valve left open."""
+    if not m.get("landed", True):
+        return f"not landed ({m.get('residual_lift', float('nan')) * 1e6:.0f} um)"
+    return f"{m['seating_velocity']:.3f}"
+
 def _md_table(header, rows):
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
@@ -87,7 +94,7 @@ def report_controllers(out: Path, fmu_dir) -> str:
             data[f"{rpm:.0f} {label}"] = m
             rows.append([f"{rpm:.0f}", label, f"{m['max_position_error'] * 1e6:.1f}",
                          f"{100 * m['max_position_error_rel']:.2f}", f"{m['max_velocity_error']:.2f}",
-                         f"{m['seating_velocity']:.3f}", f"{m['V_in_min']:.0f} .. {m['V_in_max']:.0f}",
+                         landing_text(m), f"{m['V_in_min']:.0f} .. {m['V_in_max']:.0f}",
                          f"{m['x_sk_max'] * 1e3:.3f}"])
             if label == "cascade, Backward Euler":
                 fig = out / f"event_{rpm:.0f}rpm.png"
@@ -295,7 +302,8 @@ def report_faults(out: Path, fmu_dir) -> str:
         m = metrics(res) if res is not None else {}
         e = m.get("max_position_error", float("nan"))
         e_any = m.get("max_position_error_any", float("nan"))
-        vs = m.get("seating_velocity", float("nan"))
+        vs = m.get("seating_velocity") if m.get("landed", True) else None
+        vs = float("nan") if vs is None else vs
         bounded = res is not None and res.status == "complete" and np.isfinite(e_any) and e_any < LIFT
         survived = bounded and e < 0.02 * LIFT and 0 < vs < 0.3
         data[sc.name] = dict(m, bounded=bool(bounded), survived=bool(survived))

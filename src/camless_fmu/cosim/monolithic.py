@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from camless_fmu.physics.controller import CascadeController, PIDCascadeController
+from camless_fmu.physics.controller import CascadeController
+from camless_fmu.physics.pid import PIDCascadeController
 from camless_fmu.physics.params import ControllerModel
 from camless_fmu.physics.hydraulic import HydraulicPlant
 from camless_fmu.physics.lift import LiftProfile
@@ -74,10 +75,13 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
         stop_time = lift.cycle_time
     n = int(round(stop_time / Ts))
     pz, sv, hy = PiezoElectrical(cfg.piezo), ServoValve(cfg.servo), HydraulicPlant(cfg.hydraulic)
-    sv.reset(dx_p=0.0, F_sk=0.0)
+    # initialization as the master propagates it: the controller's start voltage (the hold
+    # equilibrium by default) -> piezo -> servo -> valve, then the stack force back to the piezo
+    pz.reset(V_in=ctrl.V_in, F_z=0.0)
+    sv.reset(dx_p=pz.dx_p, F_sk=0.0)
     hy.reset(x_sk=sv.x_sk)
     sv.F_sk = hy.F_sk
-    pz.reset(V_in=0.0, F_z=sv.F_z)
+    pz.reset(V_in=ctrl.V_in, F_z=sv.F_z)
     rec = {k: np.empty(n + 1) for k in SIGNALS}
     rec["time"] = np.arange(n + 1) * Ts
     wall = _time.perf_counter()

@@ -149,6 +149,15 @@ def metrics(res: Result, lift: float | None = None) -> dict:
         out["max_velocity_error"] = float(np.nanmax(np.abs(ev)))
     if "hydraulic.v_seat" in s:
         out["seating_velocity"] = float(np.nanmax(s["hydraulic.v_seat"]))
+    if "hydraulic.x_v" in s and "lift.x_v_ref" in s and len(res.time):
+        # a valve that is not back on its seat at the end of a run whose reference is, has not
+        # landed: no seating velocity, but the lift it was left at
+        x_end, ref_end = float(s["hydraulic.x_v"][-1]), float(s["lift.x_v_ref"][-1])
+        seated_end = float(s["hydraulic.seated"][-1]) > 0.5 if "hydraulic.seated" in s else x_end <= 0.0
+        out["landed"] = bool(seated_end or ref_end > 0.0)
+        out["residual_lift"] = 0.0 if seated_end else x_end
+        if not out["landed"]:
+            out["seating_velocity"] = None
     if "controller.V_in" in s:
         out["V_in_min"], out["V_in_max"] = float(np.nanmin(s["controller.V_in"])), float(np.nanmax(s["controller.V_in"]))
     if "hydraulic.F_gas" in s:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 __all__ = ["run_point", "run_sweep", "parse_grid"]
 
-COLUMNS = ["max_position_error", "max_position_error_rel", "seating_velocity", "max_velocity_error",
+COLUMNS = ["max_position_error", "max_position_error_rel", "seating_velocity", "landed", "residual_lift", "max_velocity_error",
            "V_in_min", "V_in_max"]
 
 

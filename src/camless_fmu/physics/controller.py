@@ -53,18 +53,81 @@ from __future__ import annotations
 
 import math
 
-from camless_fmu.physics.params import ControllerModel, ControllerParams, PIDParams
+from camless_fmu.physics.params import ControllerModel, ControllerParams
+from camless_fmu.physics.timing import NO_STAMP, InnerPredictor, LoopTiming, OuterPredictor, advance_reference
 
-__all__ = ["CascadeController", "PIDCascadeController"]
+__all__ = ["CascadeController", "Sampled"]
 
 
-class _Sampled:
+class Sampled:
     """Sampling-grid bookkeeping shared by both controllers."""
+
+    #: inputs after the seven of the laws: the time stamps of the reference and the measurements
+    STAMPS = ("t_ref", "t_x_sk", "t_x_v")
 
     def _init_sampling(self, Ts: float):
         self.Ts = Ts
         self.k = 0            # samples taken
         self.V_in = 0.0
+        self.timing = LoopTiming(Ts)
+        m = self.m
+        self.predictor = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, Ts)
+        self.outer_predictor = OuterPredictor(m, Ts)
+
+    def hold_voltage(self) -> float:
+        """Drive voltage that holds the seated valve: the servo at x_null - hold_opening.
+
+        Static inner model c_n x_p = K_x b y with the piezo charged along its rising branch
+        (y = V_in - a/b): V_hold = c_n x_p,hold / (K_x b) + a/b.
+        """
+        m, p = self.m, self.p
+        x_p = (m.x_sk_null - p.hold_opening) / m.W
+        V = m.c_n * x_p / (m.K_x * m.b_hyst) + m.a_hyst / m.b_hyst
+        return min(max(V, p.V_min), p.V_max)
+
+    def _start(self):
+        """Initial state: at the hold equilibrium (default) or powered off (``power_on_start``)."""
+        p = self.p
+        self.timing.reset()
+        self.y_hist = []
+        if p.power_on_start:
+            self.V_in = min(max(0.0, p.V_min), p.V_max)
+            self.y_play = None
+            return
+        self.V_in = self.hold_voltage()
+        self.y_play = self.V_in - self.m.a_hyst / self.m.b_hyst
+        self.q = 1
+        self.holding = True
+
+    def at_rest(self, x_ref: float, v_ref: float) -> bool:
+        """The reference rests on the seat: within half the seat band and slower than 1 mm/s
+        (a profile from another tool need not return exactly 0 in the dwell)."""
+        return x_ref <= 0.5 * self.p.seat_band and abs(v_ref) < 1e-3
+
+    def _retime(self, t, t_ref, t_x_sk, t_x_v, x_ref, v_ref, a_ref, j_ref, x_v, v_v, a_v, rest,
+                x_p, v_p, F_gas):
+        """Reference, valve and piezo states at the instants the new command acts (``timing``).
+
+        Returns (x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p).
+        """
+        if t is None:
+            return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
+        tm = self.timing
+        tm.update(t, t_ref, t_x_sk, t_x_v)
+        tau = tm.n_v * self.Ts
+        if not rest:
+            x_ref, v_ref, a_ref = advance_reference(x_ref, v_ref, a_ref, j_ref, tau - tm.lead_ref)
+            x_ref = max(x_ref, 0.0)
+        path = self.predictor.predict(x_p, v_p, self.y_hist, tm.n_p)
+        if tm.n_v:
+            # the servo positions the valve sees until the command acts: measured, then predicted
+            W = self.m.W
+            x_sk = [W * x_p] + [W * xp for xp, _ in path]
+            x_sk += [x_sk[-1]] * (tm.n_v - len(x_sk))
+            x_v, v_v, a_v = self.outer_predictor.predict(x_v, v_v, a_v, F_gas, x_sk[:tm.n_v])
+        if path:
+            x_p, v_p = path[-1]
+        return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
 
     def _compensate(self, u: float) -> float:
         """Drive voltage that gives the P-layer voltage ``u`` through the hysteresis bounds.
@@ -80,8 +143,14 @@ class _Sampled:
         Vh = self.m.a_hyst / self.m.b_hyst
         if self.y_play is None:
             self.y_play = 0.0
+        # Holding the seated valve the drive stays on the rising branch: one flip when the hold
+        # begins (the closing ends on the falling one), none after it, since a flip is a 2 a/b
+        # voltage step that the play turns into a limit cycle of the high-gain inner law; and
+        # the next event starts from the branch it rises on, as the first one does.
         d = self.p.branch_deadband * Vh
-        if u > self.y_play + d:
+        if self.holding:
+            self.q = 1
+        elif u > self.y_play + d:
             self.q = 1
         elif u < self.y_play - d:
             self.q = 2
@@ -97,6 +166,8 @@ class _Sampled:
         self._track_play(V_sat)
         self.saturated = V_sat != V
         self.V_in = V_sat
+        self.y_hist.insert(0, self.y_play)
+        del self.y_hist[LoopTiming.MAX_LAG:]
         self.k += 1
         return V_sat
 
@@ -126,7 +197,7 @@ class _Sampled:
                 "the controller can only run with steps Ts/n")
 
 
-class CascadeController(_Sampled):
+class CascadeController(Sampled):
     """The paper's cascade of two sampled Lyapunov laws (Backward or Forward Euler)."""
 
     INPUTS = ("x_v_ref", "v_v_ref", "a_v_ref", "x_v", "v_v", "x_p", "v_p")
@@ -161,6 +232,11 @@ class CascadeController(_Sampled):
         self.v_prev = None
         self.meas_prev = None
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
+        self._start()
+        if not self.p.power_on_start:
+            self.x_p_ref = self.x_p_ref_prev = (self.m.x_sk_null - self.p.hold_opening) / self.m.W
+            self.x_sk_ref = self.x_p_ref * self.m.W
+            self.Q_th_ref = -self.m.K_q * self.p.hold_opening
 
     def _update_pressure(self, x_p: float, v_v: float, x_v: float, F_gas: float):
         """Observer of (v_v, p) on the model of Fig. 7 with the measured velocity as output.
@@ -193,11 +269,11 @@ class CascadeController(_Sampled):
 
     def set_state(self, s: dict):
         for k in self._STATE:
-            setattr(self, k, s[k])
+            setattr(self, k, list(s[k]) if k == "y_hist" else s[k])
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
-              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev")
+              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev", "y_hist")
 
     def _eta(self, eta: float) -> float:
         Ts = self.Ts
@@ -214,8 +290,14 @@ class CascadeController(_Sampled):
             return 0.0
         return m.F_gas_peak * math.exp(-max(x_v, 0.0) / m.x_gas)
 
-    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
-        """One sample: measurements and reference at t_k in, drive voltage V_in(k) out."""
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
+               t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
+        """One sample: measurements and reference at t_k in, drive voltage V_in(k) out.
+
+        ``t`` is the sample time and ``t_ref``, ``t_x_sk``, ``t_x_v`` the stamps of the reference
+        and the measurements (:mod:`camless_fmu.physics.timing`); without ``t`` the data are taken
+        as those of the nominal schedule.
+        """
         m, p, Ts = self.m, self.p, self.Ts
         # Pressure estimate: the model's pressure block driven by the measured servo position
         # (W x_p) and valve velocity of the last sample, integrated exactly over Ts.
@@ -232,9 +314,14 @@ class CascadeController(_Sampled):
         self.v_prev = v_v
         j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / Ts
         self.a_ref_prev = a_v_ref
+        # The reference and the valve state at the instant the command acts (host schedule).
+        rest, x_meas = self.at_rest(x_v_ref, v_v_ref), x_v
+        x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._retime(
+            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref, x_v, v_v, a_hat,
+            rest, x_p, v_p, F_gas)
         lam = p.lambda_outer
         e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
-        if x_v_ref <= 0.0 and v_v_ref == 0.0 and x_v > 0.0:
+        if rest and x_meas > 0.0:
             # Landing: the reference is back on the seat but the valve is not; approach the seat
             # at the landing speed instead of creeping towards it exponentially.
             e_x, e_v = 0.0, -p.landing_speed - v_v
@@ -250,7 +337,7 @@ class CascadeController(_Sampled):
         F_ff = self._gas_force(x_v_ref)
         Q_ff = (a_m * j_ref + b_m * a_v_ref + c_m * v_v_ref
                 + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
-        if x_v_ref <= 0.0 and v_v_ref == 0.0 and x_v <= p.seat_band:
+        if rest and x_meas <= p.seat_band:
             # Dwell with the valve on its seat: hold it there with a small closing flow (the law
             # itself would read the seat reaction as a missing acceleration and lift the valve).
             Q = Q_ff = -m.K_q * p.hold_opening
@@ -296,81 +383,6 @@ class CascadeController(_Sampled):
         s_i = lam * e + (v_ref - v_p) + kappa * self.e_int
         gb_i = m.K_x * m.b_hyst / m.a_n
         GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
-        V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(p.eta_inner) * s_i) / gb_i
+        V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(min(p.eta_inner, p.eta_hold) if self.holding else p.eta_inner) * s_i) / gb_i
         self.s_inner = s_i
-        return self._drive(V)
-
-
-class PIDCascadeController(_Sampled):
-    """PID-PID cascade with feed-forward (the structure named in the paper's introduction).
-
-    Outer PID on the valve position gives a velocity correction; with the velocity feed-forward
-    and the model's flow gain it gives the flow; the same inversion block gives x_p,ref; the
-    inner PID on the piezo position plus the static model inverse (c_n x_p,ref / (K_x b)) and the
-    hysteresis switching feed-forward gives the voltage. Integrators are clamped when the voltage
-    saturates (anti-windup by conditional integration).
-    """
-
-    INPUTS = CascadeController.INPUTS
-
-    def __init__(self, params: PIDParams | None = None, model: ControllerModel | None = None):
-        self.p = params or PIDParams()
-        self.m = model or ControllerModel()
-        self._init_sampling(self.p.Ts)
-        self.reset()
-
-    _STATE = ("k", "V_in", "q", "i_outer", "i_inner", "x_p_ref_prev", "gas_armed", "Q_th_ref",
-              "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "y_play")
-
-    get_state = CascadeController.get_state
-    set_state = CascadeController.set_state
-    gas_model = CascadeController.gas_model
-
-    def reset(self):
-        self.k = 0
-        self.V_in = 0.0
-        self.q = 1
-        self.i_outer = 0.0
-        self.i_inner = 0.0
-        self.x_p_ref_prev = None
-        self.gas_armed = True
-        self.Q_th_ref = self.x_sk_ref = self.x_p_ref = 0.0
-        self.s_outer = self.s_inner = 0.0
-        self.F_gas_model = 0.0
-        self.saturated = False
-        self.y_play = None
-
-    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
-        m, p, Ts = self.m, self.p, self.Ts
-        F_gas = self.gas_model(x_v, v_v_ref)
-        self.F_gas_model = F_gas
-        e_x, e_v = x_v_ref - x_v, v_v_ref - v_v
-        if not self.saturated:
-            self.i_outer += Ts * e_x
-        v_cmd = v_v_ref + p.kp_outer * e_x + p.ki_outer * self.i_outer + p.kd_outer * e_v
-        resting = x_v_ref <= 0.0 and v_v_ref == 0.0
-        if resting and x_v > p.seat_band:
-            # landing: set the valve down at the landing speed
-            v_cmd = -p.landing_speed + p.kd_outer * (-p.landing_speed - v_v)
-            self.i_outer = 0.0
-        # Flow feed-forward from the steady state of (49) plus the acceleration and gas terms.
-        Q = (m.c_m * v_cmd + m.T_M * a_v_ref + m.V_M * F_gas) / m.d_m
-        if resting and x_v <= p.seat_band:
-            Q = -m.K_q * p.hold_opening
-            self.i_outer = 0.0
-        self.s_outer = e_x
-        self.Q_th_ref = Q
-        self.x_sk_ref = m.x_sk_null + Q / m.K_q
-        x_ref = self.x_sk_ref / m.W
-        self.x_p_ref = x_ref
-        v_ref = 0.0 if self.x_p_ref_prev is None else (x_ref - self.x_p_ref_prev) / Ts
-        self.x_p_ref_prev = x_ref
-        e_p = x_ref - x_p
-        if not self.saturated:
-            self.i_inner += Ts * e_p
-        # PID correction as an extra free-stroke command, through the static model inverse
-        # c_n x + b_n x' = K_x (b V + (-1)^q a).
-        dx_cmd = p.kp_inner * e_p + p.ki_inner * self.i_inner + p.kd_inner * (v_ref - v_p)
-        V = (m.c_n * (x_ref + dx_cmd) + m.b_n * v_ref) / (m.K_x * m.b_hyst)
-        self.s_inner = e_p
         return self._drive(V)

@@ -119,6 +119,8 @@ class PiezoElectricalParams(_Checked):
     preisach_cells: int = P(24, "", 2, 200, "Preisach grid: relays per side of the threshold triangle",
                             kind="int")
     V_max: float = P(150.0, "V", 1, 1000, "top of the drive voltage range (Preisach input range)", "stack")
+    start_charged: bool = P(True, "", 0, 1, "start in the steady state of the initial V_in (charged, I-layer "
+                            "crept to 0) instead of uncharged (power-on)", kind="bool")
 
     @property
     def coupling_k2(self) -> float:
@@ -254,6 +256,8 @@ class _DriveParams(_Checked):
     landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
     V_min: float = P(0.0, "V", -1000, 1000, "lower drive voltage limit")
     V_max: float = P(150.0, "V", -1000, 1000, "upper drive voltage limit")
+    power_on_start: bool = P(False, "", 0, 1, "start from V_in = 0 (power-on) instead of the hold "
+                             "voltage of the seated valve", kind="bool")
 
     def _check(self):
         if self.V_max <= self.V_min:
@@ -277,6 +281,8 @@ class ControllerParams(_DriveParams):
     observer_flow: int = P(1, "", 0, 1, "flow driving the observer: 0 the commanded Q_th, 1 the measured servo position",
                            kind="int")
     inner_accel_ff: float = P(1.0, "", 0, 1, "weight of the differenced reference acceleration in the inner law")
+    eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
+                        "drive: the hold needs no fast correction)", lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -289,9 +295,6 @@ class PIDParams(_DriveParams):
     kp_inner: float = P(1.0, "", 0, 1e6, "inner P gain: extra free stroke per piezo position error")
     ki_inner: float = P(200.0, "1/s", 0, 1e9, "inner I gain")
     kd_inner: float = P(0.0, "s", 0, 1e3, "inner D gain")
-    hold_opening: float = P(0.03e-3, "m", 0, 1e-2,  # the PID inner loop needs more margin
-                            "closing servo opening commanded while the reference rests at zero lift "
-                            "(holds the valve on its seat)")
 
 
 _PZ, _SV, _HY = PiezoElectricalParams(), ServoValveParams(), HydraulicParams()
@@ -368,3 +371,22 @@ def with_overrides(record, overrides: dict):
         raise ParameterError(f"{type(record).__name__}: unknown parameter(s) {', '.join(unknown)}; "
                              f"known: {', '.join(sorted(names))}")
     return dataclasses.replace(record, **overrides)
+
+
+def hold_point(piezo: PiezoElectricalParams | None = None, servo: ServoValveParams | None = None,
+               hyd: HydraulicParams | None = None, hold_opening: float | None = None) -> dict:
+    """The seated valve held shut, at rest: the drive voltage and the positions it gives.
+
+    The servo at ``x_null - hold_opening`` (a small closing opening), the piezo at
+    ``x_p = x_sk / W``, the free stroke ``dx_p = c_n x_p / K_x`` (statics of the mechanics), and
+    the drive voltage charged along the rising branch of the band, ``V_in = dx_p / D_x + V_h``.
+    These are the start values of the plant FMUs' inputs, so that a host that does not propagate
+    initial outputs through the connections still starts at rest.
+    """
+    piezo, servo, hyd = piezo or PiezoElectricalParams(), servo or ServoValveParams(), hyd or HydraulicParams()
+    if hold_opening is None:
+        hold_opening = ControllerParams().hold_opening
+    x_sk = hyd.x_sk_null - hold_opening
+    x_p = x_sk / servo.W
+    dx_p = servo.c_n * x_p / servo.K_x
+    return dict(V_in=dx_p / piezo.D_x + piezo.V_h, dx_p=dx_p, x_p=x_p, x_sk=x_sk)

@@ -105,13 +105,31 @@ class PiezoElectrical:
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, V_in: float = 0.0, F_z: float = 0.0):
-        """Start at rest: capacitors uncharged, the back charge referred to the present force."""
-        self.V_a = 0.0
-        self.V_z = 0.0
+        """Start at rest, the back charge referred to the present force.
+
+        ``start_charged`` (default): charged to ``V_in`` along the rising branch and at rest (no
+        current): the series capacitors share the charge, C_a V_a = C_z V_z, until V_a reaches
+        the band edge V_h, so V_a = min(V_in C_z / (C_a + C_z), V_h) and V_z = V_in - V_a (for
+        V_in >= 0; symmetric below). That is the state a slow charge from zero leaves; creep
+        (R_a_high C_a = 10 s) moves V_a from there by 0.15 % of V_h per 15 ms engine cycle. The
+        Preisach operator is charged along its rising branch likewise. Otherwise both
+        capacitors are uncharged (power-on).
+        """
+        p = self.p
+        V_in = float(V_in)
+        if p.start_charged and self.preisach is None:
+            share = V_in * p.C_z / (p.C_a + p.C_z)
+            self.V_a = math.copysign(min(abs(share), p.V_h), share)
+            self.V_z = V_in - self.V_a
+        else:
+            self.V_a = 0.0
+            self.V_z = V_in if p.start_charged else 0.0
         self.F_prev = float(F_z)
-        self.V_in = float(V_in)
+        self.V_in = V_in
         if self.preisach is not None:
             self.preisach.reset()
+            if self.p.start_charged:
+                self.preisach(self.V_z)
         self.switches = 0
 
     def get_state(self) -> dict:

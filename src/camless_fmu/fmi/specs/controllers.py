@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from camless_fmu.fmi.spec import FmuSpec, Port
-from camless_fmu.physics.controller import CascadeController, PIDCascadeController
-from camless_fmu.physics.params import ControllerModel, ControllerParams, PIDParams
+from camless_fmu.physics.controller import CascadeController
+from camless_fmu.physics.pid import PIDCascadeController
+from camless_fmu.physics.params import ControllerModel, ControllerParams, PIDParams, hold_point
+from camless_fmu.physics.timing import NO_STAMP
 
 __all__ = ["CASCADE", "PID"]
 
@@ -13,25 +15,27 @@ class _CtrlCore:
     def __init__(self, ctrl):
         self.ctrl = ctrl
         self.t0 = 0.0
+        self.t_V_in = -ctrl.Ts    # sample time of the voltage held at the output
 
     def get_state(self):
-        return dict(ctrl=self.ctrl.get_state(), t0=self.t0)
+        return dict(ctrl=self.ctrl.get_state(), t0=self.t0, t_V_in=self.t_V_in)
 
     def set_state(self, s):
         self.ctrl.set_state(s["ctrl"])
         self.t0 = s["t0"]
+        self.t_V_in = s["t_V_in"]
 
 
 def _ctrl_read(c):
     k = c.ctrl
     return [k.V_in, k.Q_th_ref, k.x_sk_ref, k.x_p_ref, k.s_outer, k.s_inner, k.q, k.F_gas_model,
-            1.0 if k.saturated else 0.0, getattr(k, "p_hat", 0.0)]
+            1.0 if k.saturated else 0.0, getattr(k, "p_hat", 0.0), c.t_V_in]
 
 
 def _ctrl_init(c, u, t0):
     c.t0 = t0
     c.ctrl.reset()
-    c.ctrl.V_in = min(max(0.0, c.ctrl.p.V_min), c.ctrl.p.V_max)
+    c.t_V_in = t0 - c.ctrl.Ts    # the start voltage stands for a sample before the start
 
 
 def _ctrl_check(c, t, h):
@@ -40,7 +44,8 @@ def _ctrl_check(c, t, h):
 
 def _ctrl_step(c, u, t, h):
     if c.ctrl.on_grid(t - c.t0):
-        c.ctrl.sample(*u)
+        c.ctrl.sample(*u, t=t)
+        c.t_V_in = t
     return _ctrl_read(c)
 
 
@@ -49,8 +54,12 @@ _CTRL_INPUTS = [Port("x_v_ref", "m", "desired valve lift"),
                 Port("a_v_ref", "m/s2", "desired valve acceleration"),
                 Port("x_v", "m", "measured valve position"),
                 Port("v_v", "m/s", "measured valve velocity"),
-                Port("x_p", "m", "measured piezo position"),
-                Port("v_p", "m/s", "measured piezo velocity")]
+                Port("x_p", "m", "measured piezo position (start: the nominal hold point)",
+                     start=hold_point()["x_p"]),
+                Port("v_p", "m/s", "measured piezo velocity"),
+                Port("t_ref", "s", "time stamp of the reference (from the lift profile)", start=NO_STAMP),
+                Port("t_x_sk", "s", "time stamp of the measured x_p, v_p (from the servo valve)", start=NO_STAMP),
+                Port("t_x_v", "s", "time stamp of the measured x_v, v_v (from the valve plant)", start=NO_STAMP)]
 _CTRL_OUTPUTS = [Port("V_in", "V", "drive voltage, held over each sampling period"),
                  Port("Q_th_ref", "m3/s", "flow demanded by the outer law"),
                  Port("x_sk_ref", "m", "servo position demanded (inversion block)"),
@@ -60,7 +69,8 @@ _CTRL_OUTPUTS = [Port("V_in", "V", "drive voltage, held over each sampling perio
                  Port("q", "", "hysteresis branch: 1 lower (rising), 2 upper (falling)", kind="int"),
                  Port("F_gas_model", "N", "gas force assumed by the feed-forward"),
                  Port("saturated", "", "1 when V_in is at a voltage limit"),
-                 Port("p_hat", "Pa", "estimated load pressure")]
+                 Port("p_hat", "Pa", "estimated load pressure"),
+                 Port("t_V_in", "s", "time stamp of V_in: the sample time at which it was computed")]
 
 CASCADE = FmuSpec(
     model_name="CascadeController",
