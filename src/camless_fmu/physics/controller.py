@@ -98,6 +98,23 @@ class Sampled:
         self.y_play = self.V_in - self.m.a_hyst / self.m.b_hyst
         self.q = 1
         self.holding = True
+        self.x_p_ref = self.x_p_ref_prev = (self.m.x_sk_null - p.hold_opening) / self.m.W
+        self.x_sk_ref = self.x_p_ref * self.m.W
+        self.Q_th_ref = -self.m.K_q * p.hold_opening
+
+    def _timed_inputs(self, t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
+                      a_hat, F_gas):
+        """The sample's data at the instants the command acts, and what decides the modes.
+
+        Returns (rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p):
+        ``rest`` and the measured ``x_meas`` decide dwell and landing, ``j_ref`` is the
+        differenced reference jerk, the rest are re-timed (:meth:`_retime`).
+        """
+        j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / self.Ts
+        self.a_ref_prev = a_v_ref
+        rest = self.at_rest(x_v_ref, v_v_ref)
+        return (rest, x_v, j_ref) + self._retime(t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref,
+                                                  x_v, v_v, a_hat, rest, x_p, v_p, F_gas)
 
     def at_rest(self, x_ref: float, v_ref: float) -> bool:
         """The reference rests on the seat: within half the seat band and slower than 1 mm/s
@@ -233,10 +250,6 @@ class CascadeController(Sampled):
         self.meas_prev = None
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
         self._start()
-        if not self.p.power_on_start:
-            self.x_p_ref = self.x_p_ref_prev = (self.m.x_sk_null - self.p.hold_opening) / self.m.W
-            self.x_sk_ref = self.x_p_ref * self.m.W
-            self.Q_th_ref = -self.m.K_q * self.p.hold_opening
 
     def _update_pressure(self, x_p: float, v_v: float, x_v: float, F_gas: float):
         """Observer of (v_v, p) on the model of Fig. 7 with the measured velocity as output.
@@ -312,13 +325,9 @@ class CascadeController(Sampled):
         else:
             a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
         self.v_prev = v_v
-        j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / Ts
-        self.a_ref_prev = a_v_ref
         # The reference and the valve state at the instant the command acts (host schedule).
-        rest, x_meas = self.at_rest(x_v_ref, v_v_ref), x_v
-        x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._retime(
-            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref, x_v, v_v, a_hat,
-            rest, x_p, v_p, F_gas)
+        rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
+            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
         lam = p.lambda_outer
         e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
         if rest and x_meas > 0.0:

@@ -53,10 +53,6 @@ class PIDCascadeController(Sampled):
         self.v_prev = None
         self._start()
         self.holding = False
-        if not self.p.power_on_start:
-            self.x_p_ref = self.x_p_ref_prev = (self.m.x_sk_null - self.p.hold_opening) / self.m.W
-            self.x_sk_ref = self.x_p_ref * self.m.W
-            self.Q_th_ref = -self.m.K_q * self.p.hold_opening
 
     def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
                t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
@@ -66,12 +62,8 @@ class PIDCascadeController(Sampled):
         self.F_gas_model = F_gas
         a_hat = 0.0 if self.v_prev is None or x_v <= p.seat_band else (v_v - self.v_prev) / Ts
         self.v_prev = v_v
-        j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / Ts
-        self.a_ref_prev = a_v_ref
-        rest, x_meas = self.at_rest(x_v_ref, v_v_ref), x_v
-        x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._retime(
-            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref, x_v, v_v, a_hat,
-            rest, x_p, v_p, F_gas)
+        rest, x_meas, _, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
+            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
         e_x, e_v = x_v_ref - x_v, v_v_ref - v_v
         if not self.saturated:
             self.i_outer += Ts * e_x

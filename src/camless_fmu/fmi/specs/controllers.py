@@ -72,20 +72,22 @@ _CTRL_OUTPUTS = [Port("V_in", "V", "drive voltage, held over each sampling perio
                  Port("p_hat", "Pa", "estimated load pressure"),
                  Port("t_V_in", "s", "time stamp of V_in: the sample time at which it was computed")]
 
-CASCADE = FmuSpec(
-    model_name="CascadeController",
-    description="Discrete cascade of two Lyapunov (sliding-surface) laws sampled at Ts, Backward or "
-                "Forward Euler, with hysteresis switching compensation (eqs. 23-42, 62, corrected)",
-    params=[("", ControllerParams), ("model.", ControllerModel)],
-    inputs=_CTRL_INPUTS, outputs=_CTRL_OUTPUTS,
-    create=lambda r: _CtrlCore(CascadeController(r[""], r["model."])),
-    initialize=_ctrl_init, step=_ctrl_step, read=_ctrl_read, check_step=_ctrl_check)
+def _controller_spec(model_name, description, params, law):
+    return FmuSpec(model_name=model_name, description=description,
+                   params=[("", params), ("model.", ControllerModel)],
+                   inputs=_CTRL_INPUTS, outputs=_CTRL_OUTPUTS,
+                   create=lambda r: _CtrlCore(law(r[""], r["model."])),
+                   initialize=_ctrl_init, step=_ctrl_step, read=_ctrl_read, check_step=_ctrl_check)
 
-PID = FmuSpec(
-    model_name="PIDCascadeController",
-    description="PID-PID cascade with feed-forward and hysteresis switching compensation, sampled at Ts "
-                "(same ports as CascadeController)",
-    params=[("", PIDParams), ("model.", ControllerModel)],
-    inputs=_CTRL_INPUTS, outputs=_CTRL_OUTPUTS,
-    create=lambda r: _CtrlCore(PIDCascadeController(r[""], r["model."])),
-    initialize=_ctrl_init, step=_ctrl_step, read=_ctrl_read, check_step=_ctrl_check)
+
+CASCADE = _controller_spec(
+    "CascadeController",
+    "Discrete cascade of two Lyapunov (sliding-surface) laws sampled at Ts, Backward or Forward Euler, "
+    "with hysteresis switching compensation (eqs. 23-42, 62, corrected)",
+    ControllerParams, CascadeController)
+
+PID = _controller_spec(
+    "PIDCascadeController",
+    "PID-PID cascade with feed-forward and hysteresis switching compensation, sampled at Ts "
+    "(same ports as CascadeController)",
+    PIDParams, PIDCascadeController)
