@@ -1,8 +1,8 @@
 """The closed loop in any host schedule: Gauss-Seidel in both orders, Jacobi, libcosim.
 
 Measured with the FMUs and the default parameters (no setting knows the host). Figures at the
-time of writing (8000 / 7000 rpm): GS controller first 0.33 / 0.37 %, GS source first 0.34 /
-0.37 %, Jacobi 0.65 / 0.51 % of the lift.
+time of writing (8000 / 7000 rpm): GS controller first 0.41 / 0.45 %, GS source first 0.42 /
+0.46 %, Jacobi 0.67 / 0.58 % of the lift; landing 0.057 / 0.046, 0.056 / 0.050, 0.095 / 0.080 m/s.
 """
 
 import numpy as np
@@ -39,8 +39,19 @@ def test_gauss_seidel_in_either_order_tracks_and_lands(fmu_dir, rpm, order):
 def test_jacobi_tracks_within_one_percent(fmu_dir, rpm):
     res, m = _run(fmu_dir, "jacobi", None, rpm)
     assert m["max_position_error_rel"] <= 0.01
-    # measured 0.105 m/s at 8000 rpm and 0.085 at 7000: the 0.1 m/s target is missed at 8000
-    assert m["landed"] and m["seating_velocity"] <= 0.12
+    assert m["landed"] and m["seating_velocity"] <= 0.1
+
+
+@pytest.mark.parametrize("scheme, order", [("gauss-seidel", None), ("gauss-seidel", SOURCE_FIRST), ("jacobi", None)],
+                         ids=["gs", "gs-source-first", "jacobi"])
+def test_every_cycle_of_a_long_run_meets_the_figures(fmu_dir, scheme, order):
+    """Three cycles at 8000 rpm: the dwell leaves the actuator ready for the next event."""
+    s = default_system(fmu_dir)
+    res = simulate_system(s, scheme=scheme, order=order, cycles=3, record=RECORD)
+    e = np.abs(res["lift.x_v_ref"] - res["hydraulic.x_v"])
+    per_cycle = e[:-1].reshape(3, -1).max(axis=1) / LIFT
+    assert per_cycle.max() <= (0.01 if scheme == "jacobi" else 0.005), per_cycle
+    assert res["hydraulic.v_seat"].max() <= 0.1 and res["hydraulic.x_v"][-1] == 0.0
 
 
 def test_without_stamps_jacobi_is_what_it_was(fmu_dir):
@@ -58,9 +69,14 @@ def test_start_is_quiet_and_the_dwell_settles(fmu_dir):
     assert np.ptp(V[first]) < 5.0 and np.ptp(x_p[first]) < 1e-6
     landed = np.where((t > 5e-3) & (res["hydraulic.seated"] > 0.5))[0][0]
     dwell = t > t[landed] + 1e-3
-    # measured 3.2 V peak to peak at 8000 rpm (the acceptance asks < 2 V; 50 V before the
-    # hold mode kept its branch)
-    assert np.ptp(V[dwell]) < 5.0
+    assert np.ptp(V[dwell]) < 2.0                       # measured 0.00 V (50 V before)
+
+
+def test_jacobi_dwell_settles(fmu_dir):
+    res, m = _run(fmu_dir, "jacobi")
+    t, V = res.time, res["controller.V_in"]
+    landed = np.where((t > 5e-3) & (res["hydraulic.seated"] > 0.5))[0][0]
+    assert np.ptp(V[t > t[landed] + 1e-3]) < 2.0        # measured 0.36 V
 
 
 def test_power_on_start_stays_available(fmu_dir):
@@ -75,6 +91,40 @@ def test_a_valve_left_open_is_reported_as_not_landed(fmu_dir):
     assert m["landed"] is False
     assert m["seating_velocity"] is None
     assert m["residual_lift"] > 1e-3
+
+
+def test_a_profile_resting_at_1e9_m_lands_as_well_as_the_nominal_one(fmu_dir):
+    """A third-party profile need not rest at exactly 0: a stand-in profile whose dwell value is
+    1e-9 m replaces the lift FMU."""
+    from standins import PythonSlave
+
+    from camless_fmu.cosim.master import FmuSlave, Master
+    from camless_fmu.physics.lift import LiftProfile
+
+    profile = LiftProfile()
+
+    class OffsetProfile(PythonSlave):
+        outputs = {"x_v_ref": "m", "v_v_ref": "m/s", "a_v_ref": "m/s2", "crank_angle": "deg", "t_ref": "s"}
+
+        def _at(self, t):
+            x, v, a, _, crank = profile.evaluate(t)
+            return dict(x_v_ref=x + 1e-9, v_v_ref=v, a_v_ref=a, crank_angle=crank, t_ref=t)
+
+        def exit_init(self):
+            self.y.update(self._at(0.0))
+
+        def step(self, t, h, u):
+            return self._at(t + h)
+
+    s = default_system(fmu_dir)
+    slaves = [OffsetProfile("lift") if c.name == "lift" else FmuSlave(c.name, c.source) for c in s.components]
+    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in s.connections]
+    res = Master(slaves, conns, step=20e-6).run(round(profile.cycle_time / 20e-6) * 20e-6, record=RECORD)
+    m = metrics(res)
+    nominal = _run(fmu_dir, "gauss-seidel")[1]
+    assert m["landed"] and m["seating_velocity"] <= max(0.1, 1.2 * nominal["seating_velocity"])
+    assert m["max_position_error_rel"] <= nominal["max_position_error_rel"] + 0.0005
+    assert res["hydraulic.x_v"][-1] == 0.0
 
 
 def test_rest_detection_accepts_a_profile_resting_at_1e9_m():

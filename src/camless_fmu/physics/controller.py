@@ -165,8 +165,10 @@ class Sampled:
         # voltage step that the play turns into a limit cycle of the high-gain inner law; and
         # the next event starts from the branch it rises on, as the first one does.
         d = self.p.branch_deadband * Vh
-        if self.holding:
+        if self.holding and self.p.hold_branch == 1:
             self.q = 1
+        elif self.holding:
+            pass
         elif u > self.y_play + d:
             self.q = 1
         elif u < self.y_play - d:
@@ -244,6 +246,7 @@ class CascadeController(Sampled):
         self.v_hat = 0.0
         self.y_play = None
         self.holding = False
+        self.x_land = None
         self.e_int = 0.0
         self.ex_int = 0.0
         self.v_prev = None
@@ -286,7 +289,7 @@ class CascadeController(Sampled):
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
-              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev", "y_hist")
+              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land")
 
     def _eta(self, eta: float) -> float:
         Ts = self.Ts
@@ -331,9 +334,17 @@ class CascadeController(Sampled):
         lam = p.lambda_outer
         e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
         if rest and x_meas > 0.0:
-            # Landing: the reference is back on the seat but the valve is not; approach the seat
-            # at the landing speed instead of creeping towards it exponentially.
-            e_x, e_v = 0.0, -p.landing_speed - v_v
+            # Landing: the reference is back on the seat but the valve is not. It follows a
+            # virtual reference that starts at the measured lift and descends at the landing
+            # speed to just below the seat, with the full surface (dropping e_x would leave the
+            # velocity error a gain 2 lambda eta a_m that the law's own c_m v term cancels).
+            if self.x_land is None:
+                self.x_land = x_meas
+            self.x_land = max(self.x_land - p.landing_speed * Ts, -p.seat_band)
+            v_land = -p.landing_speed if self.x_land > -p.seat_band else 0.0
+            e_x, e_v, e_a = self.x_land - x_v, v_land - v_v, -a_hat
+        else:
+            self.x_land = None
         kappa = p.integral_outer * lam ** 3 / 8.0
         if not self.saturated and not self.holding:
             self.ex_int += Ts * e_x
@@ -387,7 +398,7 @@ class CascadeController(Sampled):
         lam = p.lambda_inner
         kappa = p.integral_inner * lam * lam / 4.0
         e = x_ref - x_p
-        if not self.saturated:
+        if not (self.saturated or self.holding):    # the seat holds the valve: no windup there
             self.e_int += Ts * e
         s_i = lam * e + (v_ref - v_p) + kappa * self.e_int
         gb_i = m.K_x * m.b_hyst / m.a_n

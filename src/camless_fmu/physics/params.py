@@ -249,13 +249,15 @@ class _DriveParams(_Checked):
     hysteresis_compensation: bool = P(True, "", 0, 1, "switching term a(-1)^q / b on or off", kind="bool")
     branch_deadband: float = P(0.2, "", 0, 10, "reversal of the demanded P-layer voltage, in units of a/b, that flips q")
     gas_feedforward: bool = P(True, "", 0, 1, "feed forward the modelled gas force", kind="bool")
-    hold_opening: float = P(0.005e-3, "m", 0, 1e-2,
+    hold_opening: float = P(0.0075e-3, "m", 0, 1e-2,
                             "closing servo opening commanded while the reference rests at zero lift "
                             "(holds the valve on its seat)")
     seat_band: float = P(2e-6, "m", 0, 1e-3, "valve lift below which a resting valve counts as seated")
-    landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
+    landing_speed: float = P(0.04, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
     V_min: float = P(0.0, "V", -1000, 1000, "lower drive voltage limit")
     V_max: float = P(150.0, "V", -1000, 1000, "upper drive voltage limit")
+    hold_branch: int = P(1, "", 0, 1, "hysteresis branch while the seated valve is held: 1 the rising one, 0 where the "
+                         "closing left it", kind="int")
     power_on_start: bool = P(False, "", 0, 1, "start from V_in = 0 (power-on) instead of the hold "
                              "voltage of the seated valve", kind="bool")
 
@@ -295,6 +297,12 @@ class PIDParams(_DriveParams):
     kp_inner: float = P(1.0, "", 0, 1e6, "inner P gain: extra free stroke per piezo position error")
     ki_inner: float = P(200.0, "1/s", 0, 1e9, "inner I gain")
     kd_inner: float = P(0.0, "s", 0, 1e3, "inner D gain")
+    # the PID outer law has no acceleration feedback: a shallower hold and a faster set-down
+    # land it in every schedule (measured over 5000-8000 rpm, 3 cycles)
+    hold_opening: float = P(0.005e-3, "m", 0, 1e-2,
+                            "closing servo opening commanded while the reference rests at zero lift "
+                            "(holds the valve on its seat)")
+    landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
 
 
 _PZ, _SV, _HY = PiezoElectricalParams(), ServoValveParams(), HydraulicParams()
