@@ -135,3 +135,50 @@ def test_rest_detection_accepts_a_profile_resting_at_1e9_m():
     c = CascadeController()
     assert c.at_rest(1e-9, 0.0) and c.at_rest(0.0, 0.0)
     assert not c.at_rest(2e-6, 0.0) and not c.at_rest(1e-9, 0.01)
+
+
+@pytest.mark.parametrize("rpm, error, landing", [(8000.0, 0.0073, 0.095), (7000.0, 0.0066, 0.080)])
+def test_renault_fmu_container_in_parallel_mode(fmu_dir, rpm, error, landing):
+    """Renault's FMU Container (a compiled C host, parallel mode: Jacobi) gives the figure of
+    this master's Jacobi run, to the start: it initializes a loop from the input start values."""
+    pytest.importorskip("fmu_manipulation_toolbox")
+    from camless_fmu.cosim.hosts import run_fmu_container
+
+    s = default_system(fmu_dir)
+    s.component("lift").parameters["rpm"] = rpm
+    res = run_fmu_container(s, round(120.0 / rpm / 20e-6) * 20e-6, record=RECORD)
+    m = metrics(res)
+    assert m["max_position_error_rel"] <= 0.01 and m["max_position_error_rel"] == pytest.approx(error, rel=0.05)
+    assert m["landed"] and m["seating_velocity"] <= 0.1
+    assert m["seating_velocity"] == pytest.approx(landing, rel=0.05)
+    assert np.ptp(res["controller.V_in"][res.time <= 2e-3]) < 5.0       # a quiet start there too
+
+
+def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
+    """Each FMU carries only its part of camless_fmu; loaded into one interpreter that has no
+    camless_fmu of its own (the FMU Container run by fmpy in a clean process), each finds its own
+    modules."""
+    pytest.importorskip("fmu_manipulation_toolbox")
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from camless_fmu.cosim.hosts import build_fmu_container
+
+    fmu = build_fmu_container(default_system(fmu_dir), tmp_path / "actuator.fmu",
+                              record=["lift.x_v_ref", "hydraulic.x_v"])
+    root = str(Path(__file__).resolve().parents[1])
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, importlib.util, os\n"
+        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n"
+        f"sys.path[:] = [p for p in sys.path if not p.startswith({root!r})]\n"
+        "assert importlib.util.find_spec('camless_fmu') is None, 'project still importable'\n"
+        "import fmpy, numpy as np\n"
+        "r = fmpy.simulate_fmu(sys.argv[1], stop_time=0.015, step_size=20e-6, output_interval=20e-6)\n"
+        "print(repr(float(np.abs(r['lift__x_v_ref'] - r['hydraulic__x_v']).max())), flush=True)\n"
+        "os._exit(0)  # pythonfmu binaries may abort the interpreter's finalization (import guide)\n")
+    p = subprocess.run([sys.executable, "-I", str(script), str(fmu)], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=300)
+    assert p.returncode == 0, (p.stdout[-2000:], p.stderr[-2000:])
+    assert float(p.stdout.strip().splitlines()[-1]) <= 0.01 * LIFT

@@ -73,7 +73,7 @@ def cmd_run(a):
     if len(out.result.time) > 1:
         plot_result(out.folder, out.result, sc.plots, title=sc.name)
     m = out.metrics
-    scheme = sc.scheme if a.engine == "master" else "libcosim"
+    scheme = sc.scheme if a.engine == "master" else a.engine
     print(f"scenario   {sc.name} ({out.result.status}, {out.result.steps_done} steps of {sc.step * 1e6:g} us, "
           f"{scheme}, {out.result.wall_time:.2f} s wall)")
     if "max_position_error" in m:
@@ -214,8 +214,9 @@ def build_parser():
     r.add_argument("--cycles", type=float, help="engine cycles to simulate")
     r.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
     r.add_argument("--no-progress", action="store_true")
-    r.add_argument("--engine", choices=["master", "libcosim"], default="master",
-                   help="co-simulation engine: this project's master, or OSP libcosim (libcosimpy)")
+    r.add_argument("--engine", choices=["master", "libcosim", "fmu-container"], default="master",
+                   help="co-simulation engine: this project's master, OSP libcosim (libcosimpy), or "
+                        "Renault's FMU Container (fmu-manipulation-toolbox, parallel mode)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="validate FMUs (fmpy), systems (.ssp) and scenarios (.toml)")
     v.add_argument("paths", nargs="+")

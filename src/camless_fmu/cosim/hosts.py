@@ -3,20 +3,31 @@
 ``run_libcosim`` loads every FMU into OSP libcosim (``libcosimpy``, a C++ engine), wires them as
 the system says, sets the parameter values as initial values and steps libcosim's fixed-step
 algorithm (every FMU from the values of the previous communication point: Jacobi), recording
-through a last-value observer. The result is a :class:`camless_fmu.cosim.master.Result`, the same as
-the master's, so every plot and metric works on it.
+through a last-value observer.
+
+``run_fmu_container`` builds the system into one FMU with Renault's FMU Container
+(``fmu-manipulation-toolbox``: a compiled C host inside an FMU, configured by a CSV of links),
+in its default parallel mode (every embedded FMU from the values of the previous step: Jacobi),
+and simulates that FMU with fmpy. The container starts the embedded FMUs of a loop from their
+input start values (it does not propagate initial outputs around a loop).
+
+Both return a :class:`camless_fmu.cosim.master.Result`, the same as the master's, so every plot
+and metric works on it.
 """
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 import time as _time
+from pathlib import Path
 
 import numpy as np
 
 from camless_fmu.cosim.master import MasterError, Result
 from camless_fmu.cosim.system import System, fmu_ports
 
-__all__ = ["run_libcosim"]
+__all__ = ["run_libcosim", "build_fmu_container", "run_fmu_container"]
 
 
 def run_libcosim(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
@@ -77,3 +88,71 @@ def run_libcosim(system: System, stop_time: float, step: float = 20e-6, record=N
     sig = {f"{c}.{v}": data[:rows, j].copy() for j, (c, v) in enumerate(record)}
     return Result(times, sig, {}, status=status, message=message, scheme="libcosim (fixed step)", step=step,
                   wall_time=_time.perf_counter() - wall, steps_done=done)
+
+
+def _container_name(name: str) -> str:
+    # the container names its internal links "fmu.port" itself: outputs need other names
+    return name.replace(".", "__")
+
+
+def build_fmu_container(system: System, out, step: float = 20e-6, record=(), sequential: bool = False) -> Path:
+    """The system as one FMU of Renault's FMU Container; ``record`` names (``comp.var``) become its
+    outputs ``comp__var``. Parameter values of the system are set as start values of the embedded FMUs."""
+    try:
+        from fmu_manipulation_toolbox.assembly import Assembly
+    except ImportError as e:
+        raise MasterError(f"the FMU Container is not installed ({e}); pip install fmu-manipulation-toolbox") from None
+    out = Path(out)
+    files = {}
+    with tempfile.TemporaryDirectory(prefix="camless_container_") as tmp:
+        tmp = Path(tmp)
+        for c in system.components:
+            files[c.name] = f"{c.name}.fmu"          # one file per instance: the container names them so
+            shutil.copy(c.source, tmp / files[c.name])
+        rows = ["rule;from_fmu;from_port;to_fmu;to_port"]
+        rows += [f"FMU;{f};;;" for f in files.values()]
+        rows += [f"LINK;{files[c.start_element]};{c.start_connector};{files[c.end_element]};{c.end_connector}"
+                 for c in system.connections]
+        for name in dict.fromkeys(record):
+            comp, var = name.split(".", 1)
+            rows.append(f"OUTPUT;{files[comp]};{var};;{_container_name(name)}")
+        for c in system.components:
+            rows += [f"START;{files[c.name]};{k};{v};" for k, v in c.parameters.items()]
+        (tmp / "system.csv").write_text("\n".join(rows) + "\n")
+        import logging
+
+        tool_log = logging.getLogger("fmu_manipulation_toolbox")
+        level = tool_log.level
+        tool_log.setLevel(logging.CRITICAL)      # its warnings name every unconnected diagnostic output
+        try:
+            asm = Assembly("system.csv", fmu_directory=tmp, default_step_size=step, default_auto_input=False,
+                           default_auto_output=False, default_sequential=sequential)
+            asm.make_fmu()
+        finally:
+            tool_log.setLevel(level)
+        built = tmp / "system.fmu"
+        if not built.exists():
+            raise MasterError(f"the FMU Container did not build {built.name}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(built, out)
+    return out
+
+
+def run_fmu_container(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
+    """Build the FMU Container of the system and simulate it with fmpy (parallel mode)."""
+    import fmpy
+
+    record = list(dict.fromkeys(record or []))
+    with tempfile.TemporaryDirectory(prefix="camless_container_run_") as tmp:
+        fmu = build_fmu_container(system, Path(tmp) / "system.fmu", step=step, record=record)
+        wall = _time.perf_counter()
+        n = int(round(stop_time / step))
+        try:
+            r = fmpy.simulate_fmu(str(fmu), stop_time=n * step, step_size=step, output_interval=step,
+                                  output=[_container_name(x) for x in record])
+        except Exception as e:  # noqa: BLE001 - fmpy raises plain exceptions
+            raise MasterError(f"the FMU Container failed: {e}") from None
+    sig = {name: np.asarray(r[_container_name(name)], dtype=float) for name in record}
+    times = np.asarray(r["time"], dtype=float)
+    return Result(times, sig, {}, status="complete", scheme="FMU Container (parallel)", step=step,
+                  wall_time=_time.perf_counter() - wall, steps_done=len(times) - 1)

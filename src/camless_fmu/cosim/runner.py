@@ -28,7 +28,7 @@ log = logging.getLogger("camless_fmu.cosim.runner")
 
 def _fmu_matches_spec(path: Path, spec) -> bool:
     """True when the FMU has the spec's variables and carries the current package code."""
-    from camless_fmu.fmi.build import runtime_files
+    from camless_fmu.fmi.build import SCRIPTS_DIR, runtime_files
 
     try:
         with zipfile.ZipFile(path) as z:
@@ -41,6 +41,7 @@ def _fmu_matches_spec(path: Path, spec) -> bool:
                        if n.startswith("resources/camless_fmu/") and n.endswith(".py")}
             if shipped != set(files):
                 return False
+            files["_camless_path.py"] = SCRIPTS_DIR / "_camless_path.py"
             for arc, f in files.items():
                 if z.read("resources/" + arc) != f.read_bytes():
                     return False
@@ -204,10 +205,15 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
 
             meta.update(scheme="libcosim fixed step (Jacobi)", order=None, engine="libcosim")
             res = run_libcosim(system, stop, sc.step, record=record)
+        elif engine == "fmu-container":
+            from camless_fmu.cosim.hosts import run_fmu_container
+
+            meta.update(scheme="FMU Container, parallel (Jacobi)", order=None, engine="fmu-container")
+            res = run_fmu_container(system, stop, sc.step, record=record)
         elif engine == "master":
             res = master.run(stop, record=record, record_every=sc.record_every, progress=progress)
         else:
-            raise ValueError(f"engine {engine!r} is not 'master' or 'libcosim'")
+            raise ValueError(f"engine {engine!r} is not 'master', 'libcosim' or 'fmu-container'")
     except CoSimulationError as e:
         error, res = e, e.result
     m = metrics(res)

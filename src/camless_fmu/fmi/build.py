@@ -91,6 +91,7 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
                 target = Path(tmp) / arc
                 target.parent.mkdir(parents=True, exist_ok=True)
                 target.write_bytes(src.read_bytes())
-            fmu = FmuBuilder.build_FMU(SCRIPTS_DIR / f"{name}.py", dest=dest, project_files=[pkg])
+            fmu = FmuBuilder.build_FMU(SCRIPTS_DIR / f"{name}.py", dest=dest,
+                                       project_files=[pkg, SCRIPTS_DIR / "_camless_path.py"])
             out.append(Path(fmu))
     return out
