@@ -77,7 +77,7 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
         assert not any(forbidden in s for s in shipped), (name, forbidden)
     assert size < 150_000, f"{name}: {size} bytes of resources"
     resources = tmp_path / "resources"
-    script = next(p for p in resources.glob("*.py"))
+    script = resources / f"{name}.py"
     code = (
         "import sys, json, runpy\n"
         f"sys.path[:] = [{str(resources)!r}] + [p for p in sys.path if 'site-packages' in p or 'lib/python' in p and 'src' not in p]\n"
