@@ -138,8 +138,18 @@ def cmd_list(a):
     from camless_fmu.cosim.system import fmu_ports
 
     if not a.fmu:
-        raise ValueError("list ports needs an FMU path")
-    ports = fmu_ports(a.fmu)
+        raise ValueError("list ports needs an FMU path or model name")
+    path = Path(a.fmu)
+    if not path.exists() and path.suffix != ".fmu":
+        from camless_fmu.fmi.registry import SPECS
+
+        if a.fmu not in SPECS:
+            raise ValueError(f"{a.fmu!r} is neither an FMU file nor a model name ({', '.join(SPECS)})")
+        from camless_fmu.cosim.runner import ensure_fmus
+
+        ensure_fmus(a.fmus, [a.fmu])
+        path = Path(a.fmus) / f"{a.fmu}.fmu"
+    ports = fmu_ports(path)
     md = ports["md"]
     print(f"{md.modelName}: {md.description}")
     for v in md.modelVariables:
@@ -224,7 +234,8 @@ def build_parser():
     v.set_defaults(func=cmd_validate)
     ls = sub.add_parser("list", help="list scenarios, or the ports of an FMU")
     ls.add_argument("what", choices=["scenarios", "ports"])
-    ls.add_argument("fmu", nargs="?")
+    ls.add_argument("fmu", nargs="?", help="an .fmu file, or a model name (built into --fmus if needed)")
+    ls.add_argument("--fmus", default="fmus", help="FMU folder for a model name (default fmus)")
     ls.set_defaults(func=cmd_list)
     pl = sub.add_parser("plot", help="(re)draw the plots of a result folder")
     pl.add_argument("result")

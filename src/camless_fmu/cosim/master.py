@@ -34,6 +34,7 @@ import numpy as np
 from camless_fmu.cosim.result import (STATUS, AlgebraicLoopError, Checkpoint, CoSimulationError,
                                       MasterError, Result)
 from camless_fmu.cosim.slaves import FmuSlave, SlaveBase
+from camless_fmu.cosim.units import check_units
 
 __all__ = ["Master", "FmuSlave", "SlaveBase", "Result", "Checkpoint", "CoSimulationError",
            "AlgebraicLoopError", "MasterError", "STATUS"]
@@ -80,9 +81,7 @@ class Master:
                 raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {src} has no output {out!r}")
             if inp not in d.inputs:
                 raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {dst} has no input {inp!r}")
-            if s.outputs[out] != d.inputs[inp]:
-                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: unit mismatch "
-                                  f"({s.outputs[out] or 'no unit'} -> {d.inputs[inp] or 'no unit'})")
+            check_units(s.outputs[out], d.inputs[inp], f"connection {src}.{out} -> {dst}.{inp}", MasterError)
             if (dst, inp) in fed:
                 raise MasterError(f"input {dst}.{inp} is fed twice")
             fed[(dst, inp)] = (src, out)

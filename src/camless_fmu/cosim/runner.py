@@ -17,7 +17,7 @@ import numpy as np
 from camless_fmu import __version__
 from camless_fmu.fmi.registry import SPECS
 from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master, Result
-from camless_fmu.cosim.scenario import Scenario, load_scenario
+from camless_fmu.cosim.scenario import DEFAULT_RECORD, Scenario, load_scenario
 from camless_fmu.cosim.system import System, default_system, read_ssp, validate_system
 
 __all__ = ["ensure_fmus", "system_for", "run_scenario", "RunOutput", "metrics", "write_result",
@@ -97,6 +97,21 @@ def stop_time_for(sc: Scenario, system: System) -> float:
     return n * sc.step
 
 
+def _recordable(master: Master, names, strict: bool) -> list:
+    """The recorded signals that the system's components have. Of the default list, a signal a
+    component does not have (a third-party FMU without diagnostics) is skipped; of a list the
+    user gave, only signals of components not in the system are."""
+    out = []
+    for r in names:
+        comp, _, var = r.partition(".")
+        slave = master.by_name.get(comp)
+        if slave is None:
+            continue
+        if strict or var in slave.outputs or var in slave.inputs:
+            out.append(r)
+    return out
+
+
 def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time=None, cycles=1.0,
                     record=None, order=None, raise_on_error=True) -> Result:
     """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles."""
@@ -108,7 +123,7 @@ def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time
     conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
     params = {c.name: dict(c.parameters) for c in system.components if c.parameters}
     master = Master(slaves, conns, step=step, scheme=scheme, order=order, parameters=params)
-    rec = [r for r in (record or DEFAULT_RECORD) if r.split(".", 1)[0] in master.by_name]
+    rec = _recordable(master, record or DEFAULT_RECORD, strict=bool(record))
     try:
         return master.run(stop, record=rec)
     except CoSimulationError as e:
@@ -191,7 +206,7 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
     conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
     params = {c.name: dict(c.parameters) for c in system.components if c.parameters}
     master = Master(slaves, conns, step=sc.step, scheme=sc.scheme, order=sc.order, parameters=params)
-    record = [r for r in sc.record if r.split(".", 1)[0] in master.by_name]
+    record = _recordable(master, sc.record, strict=sc.record != DEFAULT_RECORD)
     folder = _new_folder(out_dir, sc.name) if write else None
     meta = dict(scenario=sc.as_dict(), status="running", started=_time.strftime("%Y-%m-%dT%H:%M:%S"),
                 versions=versions(), scheme=sc.scheme, step=sc.step, stop_time=stop, order=master.order,

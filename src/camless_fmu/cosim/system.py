@@ -9,6 +9,7 @@ same ports) is a change of one component's ``source``.
 
 from __future__ import annotations
 
+import logging
 import math
 import tempfile
 import zipfile
@@ -16,8 +17,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+from camless_fmu.cosim.units import check_units
+
 __all__ = ["Component", "Connection", "System", "SystemError_", "default_system", "write_ssp",
            "read_ssp", "fmu_ports", "validate_system", "DEFAULT_COMPONENTS"]
+
+log = logging.getLogger("camless_fmu.cosim.system")
 
 NS = dict(ssd="http://ssp-standard.org/SSP1/SystemStructureDescription",
           ssc="http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -72,11 +77,34 @@ class System:
                            f"components: {', '.join(c.name for c in self.components)}")
 
     def replace_source(self, name: str, source) -> "System":
-        """A copy with component ``name`` taken from another FMU (same ports expected)."""
+        """A copy with component ``name`` taken from another FMU (the same ports expected).
+
+        The time-stamp ports (``t_*``, see :mod:`camless_fmu.physics.timing`) are optional: a
+        connection of one that the new FMU does not have is dropped with a warning, and the
+        controller then assumes the nominal schedule for that signal.
+        """
+        self.component(name)
         comps = [Component(c.name, str(source) if c.name == name else c.source, dict(c.parameters))
                  for c in self.components]
-        self.component(name)
-        return System(self.name, comps, list(self.connections), self.start_time, self.stop_time)
+        conns = list(self.connections)
+        try:
+            ports = fmu_ports(source)
+        except SystemError_:
+            ports = None        # a missing or broken FMU is reported where the system is checked
+        if ports is not None:
+            have = set(ports["inputs"]) | set(ports["outputs"])
+            kept = []
+            for c in conns:
+                port = c.start_connector if c.start_element == name else (
+                    c.end_connector if c.end_element == name else None)
+                if port is not None and port.startswith("t_") and port not in have:
+                    log.warning("%s (%s) has no time stamp %s: %s.%s -> %s.%s left out", name,
+                                Path(source).name, port, c.start_element, c.start_connector,
+                                c.end_element, c.end_connector)
+                    continue
+                kept.append(c)
+            conns = kept
+        return System(self.name, comps, conns, self.start_time, self.stop_time)
 
 
 def fmu_ports(fmu_path) -> dict:
@@ -160,10 +188,8 @@ def validate_system(system: System, ports: dict | None = None) -> dict:
         if con.end_connector not in dst["inputs"]:
             raise SystemError_(f"connection {con}: {con.end_element} has no input {con.end_connector!r} "
                                f"(inputs: {', '.join(dst['inputs'])})")
-        u1, u2 = src["outputs"][con.start_connector], dst["inputs"][con.end_connector]
-        if u1 != u2:
-            raise SystemError_(f"connection {con}: unit mismatch, output in {u1 or 'no unit'!s} "
-                               f"and input in {u2 or 'no unit'!s}")
+        check_units(src["outputs"][con.start_connector], dst["inputs"][con.end_connector],
+                    f"connection {con}", SystemError_)
         key = (con.end_element, con.end_connector)
         if key in fed:
             raise SystemError_(f"input {con.end_element}.{con.end_connector} is fed twice: {fed[key]} and {con}")
