@@ -1,7 +1,7 @@
 """The closed loop in any host schedule: Gauss-Seidel in both orders, Jacobi, libcosim.
 
 Measured with the FMUs and the default parameters (no setting knows the host). Figures at the
-time of writing (8000 / 7000 rpm): GS controller first 0.41 / 0.45 %, GS source first 0.42 /
+time of writing (8000 / 7000 rpm): GS controller first 0.41 / 0.45 %, GS source first 0.25 /
 0.46 %, Jacobi 0.67 / 0.58 % of the lift; landing 0.057 / 0.046, 0.056 / 0.050, 0.095 / 0.080 m/s.
 """
 

@@ -296,13 +296,16 @@ class CascadeController(Sampled):
         return eta / (1.0 + eta * Ts) if self.p.method == 0 else eta
 
     def gas_model(self, x_v: float, v_ref: float) -> float:
-        """Modelled gas force: armed while seated, dropped once the reference closes the valve."""
+        """Modelled gas force: armed while seated, applied while the reference opens the valve,
+        dropped once the reference closes it."""
         m = self.m
         if x_v <= 1e-6 and v_ref >= 0.0:
             self.gas_armed = True
         elif v_ref < 0.0:
             self.gas_armed = False
-        if not (self.gas_armed and self.p.gas_feedforward):
+        # only while the reference opens the valve: in the dwell and the landing a noisy reading
+        # near the seat would otherwise re-arm 600 N of feed-forward that holds the valve open
+        if not (self.gas_armed and self.p.gas_feedforward) or v_ref <= 0.0:
             return 0.0
         return m.F_gas_peak * math.exp(-max(x_v, 0.0) / m.x_gas)
 
@@ -343,7 +346,7 @@ class CascadeController(Sampled):
             self.x_land = max(self.x_land - p.landing_speed * Ts, -p.seat_band)
             v_land = -p.landing_speed if self.x_land > -p.seat_band else 0.0
             e_x, e_v, e_a = self.x_land - x_v, v_land - v_v, -a_hat
-        else:
+        elif not rest:
             self.x_land = None
         kappa = p.integral_outer * lam ** 3 / 8.0
         if not self.saturated and not self.holding:
@@ -354,10 +357,12 @@ class CascadeController(Sampled):
              + c_m * v_v + b_m * a_hat + m.V_M * (F_gas + m.T_H * dF_gas)) / d_m
         # The feed-forward part alone (the same law along the reference, s = 0): the smooth
         # part of the demand, whose derivatives the inner law may take.
-        F_ff = self._gas_force(x_v_ref)
+        F_ff = self._gas_force(x_v_ref) if v_v_ref > 0.0 else 0.0
         Q_ff = (a_m * j_ref + b_m * a_v_ref + c_m * v_v_ref
                 + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
-        if rest and x_meas <= p.seat_band:
+        # seated: within the seat band; once holding, within twice the band (a noisy reading
+        # must not toggle hold and landing, each hold start being a branch flip)
+        if rest and (x_meas <= p.seat_band or (self.holding and x_meas <= 2.0 * p.seat_band)):
             # Dwell with the valve on its seat: hold it there with a small closing flow (the law
             # itself would read the seat reaction as a missing acceleration and lift the valve).
             Q = Q_ff = -m.K_q * p.hold_opening
