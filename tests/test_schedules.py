@@ -182,3 +182,12 @@ def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
                        cwd=tmp_path, timeout=300)
     assert p.returncode == 0, (p.stdout[-2000:], p.stderr[-2000:])
     assert float(p.stdout.strip().splitlines()[-1]) <= 0.01 * LIFT
+
+
+@pytest.mark.parametrize("scheme, order", [("gauss-seidel", None), ("gauss-seidel", SOURCE_FIRST), ("jacobi", None)],
+                         ids=["gs", "gs-source-first", "jacobi"])
+def test_pid_pid_alternative_runs_in_the_same_hosts(fmu_dir, scheme, order):
+    """Reported, not barred (measured at 8000 rpm: 0.89 %, 0.79 %, 1.41 % / 0.26 m/s)."""
+    s = default_system(fmu_dir, controller="PIDCascadeController")
+    m = metrics(simulate_system(s, scheme=scheme, order=order, record=RECORD))
+    assert m["landed"] and m["max_position_error_rel"] < 0.02 and m["seating_velocity"] < 0.3

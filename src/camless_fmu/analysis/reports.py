@@ -247,12 +247,16 @@ def report_coupling(out: Path, fmu_dir) -> str:
         same = np.abs(x - mono20["x_v"]).max() if h == 20e-6 else None
         rows.append([f"{h * 1e6:g}", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{res.wall_time:.2f}",
                      "" if same is None else f"{same:.1e}"])
+    res = simulate_system(_system(fmu_dir), step=20e-6, scheme="jacobi")
+    d = np.abs(res["hydraulic.x_v"] - ref["x_v"]).max()
+    rows.append(["20 (Jacobi)", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{res.wall_time:.2f}", ""])
     for h in (2e-6,):
         r = simulate_monolithic(ActuatorConfig(), step=h)
         d = np.abs(r["x_v"] - ref["x_v"]).max()
         rows.append([f"{h * 1e6:g} (monolithic)", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{r['wall_time']:.2f}", ""])
     return ("Valve position against the monolithic loop exchanging every 1 us (controller at Ts = 20 us "
-            "throughout), 8000 rpm, Gauss-Seidel.\n\n" + _md_table(
+            "throughout), 8000 rpm, Gauss-Seidel unless marked; closed loop, so the Jacobi row includes what "
+            "the controller's delay compensation recovers.\n\n" + _md_table(
                 ["communication step [us]", "max coupling error [um]", "[% of lift]", "wall time [s]",
                  "vs monolithic loop at the same step [m]"], rows))
 
