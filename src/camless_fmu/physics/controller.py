@@ -53,167 +53,12 @@ from __future__ import annotations
 
 import math
 
+from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
-from camless_fmu.physics.timing import NO_STAMP, InnerPredictor, LoopTiming, OuterPredictor, advance_reference
+from camless_fmu.physics.sampling import Sampled
+from camless_fmu.physics.timing import NO_STAMP, LoopTiming
 
 __all__ = ["CascadeController", "Sampled"]
-
-
-class Sampled:
-    """Sampling-grid bookkeeping shared by both controllers."""
-
-    #: inputs after the seven of the laws: the time stamps of the reference and the measurements
-    STAMPS = ("t_ref", "t_x_sk", "t_x_v")
-
-    def _init_sampling(self, Ts: float):
-        self.Ts = Ts
-        self.k = 0            # samples taken
-        self.V_in = 0.0
-        self.timing = LoopTiming(Ts)
-        m = self.m
-        self.predictor = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, Ts)
-        self.outer_predictor = OuterPredictor(m, Ts)
-
-    def hold_voltage(self) -> float:
-        """Drive voltage that holds the seated valve: the servo at x_null - hold_opening.
-
-        Static inner model c_n x_p = K_x b y with the piezo charged along its rising branch
-        (y = V_in - a/b): V_hold = c_n x_p,hold / (K_x b) + a/b.
-        """
-        m, p = self.m, self.p
-        x_p = (m.x_sk_null - p.hold_opening) / m.W
-        V = m.c_n * x_p / (m.K_x * m.b_hyst) + m.a_hyst / m.b_hyst
-        return min(max(V, p.V_min), p.V_max)
-
-    def _start(self):
-        """Initial state: at the hold equilibrium (default) or powered off (``power_on_start``)."""
-        p = self.p
-        self.timing.reset()
-        self.y_hist = []
-        if p.power_on_start:
-            self.V_in = min(max(0.0, p.V_min), p.V_max)
-            self.y_play = None
-            return
-        self.V_in = self.hold_voltage()
-        self.y_play = self.V_in - self.m.a_hyst / self.m.b_hyst
-        self.q = 1
-        self.holding = True
-        self.x_p_ref = self.x_p_ref_prev = (self.m.x_sk_null - p.hold_opening) / self.m.W
-        self.x_sk_ref = self.x_p_ref * self.m.W
-        self.Q_th_ref = -self.m.K_q * p.hold_opening
-
-    def _timed_inputs(self, t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
-                      a_hat, F_gas):
-        """The sample's data at the instants the command acts, and what decides the modes.
-
-        Returns (rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p):
-        ``rest`` and the measured ``x_meas`` decide dwell and landing, ``j_ref`` is the
-        differenced reference jerk, the rest are re-timed (:meth:`_retime`).
-        """
-        j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / self.Ts
-        self.a_ref_prev = a_v_ref
-        rest = self.at_rest(x_v_ref, v_v_ref)
-        return (rest, x_v, j_ref) + self._retime(t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref,
-                                                  x_v, v_v, a_hat, rest, x_p, v_p, F_gas)
-
-    def at_rest(self, x_ref: float, v_ref: float) -> bool:
-        """The reference rests on the seat: within half the seat band and slower than 1 mm/s
-        (a profile from another tool need not return exactly 0 in the dwell)."""
-        return x_ref <= 0.5 * self.p.seat_band and abs(v_ref) < 1e-3
-
-    def _retime(self, t, t_ref, t_x_sk, t_x_v, x_ref, v_ref, a_ref, j_ref, x_v, v_v, a_v, rest,
-                x_p, v_p, F_gas):
-        """Reference, valve and piezo states at the instants the new command acts (``timing``).
-
-        Returns (x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p).
-        """
-        if t is None:
-            return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
-        tm = self.timing
-        tm.update(t, t_ref, t_x_sk, t_x_v)
-        tau = tm.n_v * self.Ts
-        if not rest:
-            x_ref, v_ref, a_ref = advance_reference(x_ref, v_ref, a_ref, j_ref, tau - tm.lead_ref)
-            x_ref = max(x_ref, 0.0)
-        path = self.predictor.predict(x_p, v_p, self.y_hist, tm.n_p)
-        if tm.n_v:
-            # the servo positions the valve sees until the command acts: measured, then predicted
-            W = self.m.W
-            x_sk = [W * x_p] + [W * xp for xp, _ in path]
-            x_sk += [x_sk[-1]] * (tm.n_v - len(x_sk))
-            x_v, v_v, a_v = self.outer_predictor.predict(x_v, v_v, a_v, F_gas, x_sk[:tm.n_v])
-        if path:
-            x_p, v_p = path[-1]
-        return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
-
-    def _compensate(self, u: float) -> float:
-        """Drive voltage that gives the P-layer voltage ``u`` through the hysteresis bounds.
-
-        Eqs. (11)-(13): on the lower bound (q = 1, rising) the stroke is b (V_in - a/b), on the
-        upper one (q = 2, falling) b (V_in + a/b), so V_in = u - (-1)^q a/b. The branch follows
-        the desired motion relative to where the band stands now: ``y`` is the P-layer voltage
-        the bounds give for the voltages applied so far (a play of width 2 a/b, the same the
-        sandwich model produces). The branch changes only when ``u`` leaves ``y`` by more than
-        ``branch_deadband`` a/b, so small wiggles of a demand that carries feedback do not flip
-        the switching term (a 2 a/b voltage step).
-        """
-        Vh = self.m.a_hyst / self.m.b_hyst
-        if self.y_play is None:
-            self.y_play = 0.0
-        # Holding the seated valve the drive stays on the rising branch: one flip when the hold
-        # begins (the closing ends on the falling one), none after it, since a flip is a 2 a/b
-        # voltage step that the play turns into a limit cycle of the high-gain inner law; and
-        # the next event starts from the branch it rises on, as the first one does.
-        d = self.p.branch_deadband * Vh
-        if self.holding and self.p.hold_branch == 1:
-            self.q = 1
-        elif self.holding:
-            pass
-        elif u > self.y_play + d:
-            self.q = 1
-        elif u < self.y_play - d:
-            self.q = 2
-        if not self.p.hysteresis_compensation:
-            return u
-        return u - (-1) ** self.q * Vh
-
-    def _drive(self, u: float) -> float:
-        """The output stage of both laws: hysteresis switching, voltage limits, sample count."""
-        p = self.p
-        V = self._compensate(u)
-        V_sat = min(max(V, p.V_min), p.V_max)
-        self._track_play(V_sat)
-        self.saturated = V_sat != V
-        self.V_in = V_sat
-        self.y_hist.insert(0, self.y_play)
-        del self.y_hist[LoopTiming.MAX_LAG:]
-        self.k += 1
-        return V_sat
-
-    def _track_play(self, V: float):
-        """Move the modelled band with the voltage actually applied (after saturation)."""
-        Vh = self.m.a_hyst / self.m.b_hyst
-        y = 0.0 if self.y_play is None else self.y_play
-        if V - y > Vh:
-            y = V - Vh
-        elif y - V > Vh:
-            y = V + Vh
-        self.y_play = y
-
-    def on_grid(self, t: float) -> bool:
-        """True when ``t`` is a sampling instant (to 1e-9 of a sample)."""
-        n = t / self.Ts
-        return abs(n - round(n)) < 1e-6
-
-    def check_step(self, t: float, h: float):
-        """Raise ``ValueError`` unless the step [t, t+h] starts on the grid or lies inside one sample."""
-        ratio = self.Ts / h
-        if h <= 0 or not math.isfinite(h):
-            raise ValueError(f"communication step {h!r} s must be positive")
-        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(
-                f"communication step {h:.6g} s does not divide the sampling time Ts = {self.Ts:.6g} s; "
-                "the controller can only run with steps Ts/n")
 
 
 class CascadeController(Sampled):
@@ -252,6 +97,11 @@ class CascadeController(Sampled):
         self.v_prev = None
         self.meas_prev = None
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
+        m = self.m
+        self.dob = FlowDisturbanceObserver(m, self.p.omega_dob, self.Ts, self.p.dob_limit * m.K_q)
+        self.dob.reset(min(max(-m.V_H * m.K_q * self.p.hold_opening, -m.p_S), m.p_S))
+        self.d_hat = 0.0
+        self.xp_hist = []
         self._start()
 
     def _update_pressure(self, x_p: float, v_v: float, x_v: float, F_gas: float):
@@ -285,11 +135,20 @@ class CascadeController(Sampled):
 
     def set_state(self, s: dict):
         for k in self._STATE:
-            setattr(self, k, list(s[k]) if k == "y_hist" else s[k])
+            setattr(self, k, list(s[k]) if k in ("y_hist", "xp_hist") else s[k])
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
-              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land")
+              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
+              "dob_state", "d_hat", "xp_hist")
+
+    @property
+    def dob_state(self):
+        return self.dob.get_state()
+
+    @dob_state.setter
+    def dob_state(self, s):
+        self.dob.set_state(s)
 
     def _eta(self, eta: float) -> float:
         Ts = self.Ts
@@ -331,9 +190,18 @@ class CascadeController(Sampled):
         else:
             a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
         self.v_prev = v_v
+        xp_meas, vv_meas = x_p, v_v
         # The reference and the valve state at the instant the command acts (host schedule).
         rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
             t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
+        self.xp_hist.insert(0, xp_meas)
+        del self.xp_hist[LoopTiming.MAX_LAG:]
+        if p.disturbance_observer:
+            # lumped flow disturbance from the servo position the valve saw over the last sample
+            # and the velocity measured at its end
+            lag = min(max(self.timing.n_v - self.timing.n_p, 0), len(self.xp_hist) - 1)
+            Q_m = m.K_q * (m.W * self.xp_hist[lag] - m.x_sk_null)
+            self.d_hat = self.dob.update(Q_m, vv_meas, F_gas, x_meas <= p.seat_band and abs(vv_meas) < 1e-4)
         lam = p.lambda_outer
         e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
         if rest and x_meas > 0.0:
@@ -360,6 +228,8 @@ class CascadeController(Sampled):
         F_ff = self._gas_force(x_v_ref) if v_v_ref > 0.0 else 0.0
         Q_ff = (a_m * j_ref + b_m * a_v_ref + c_m * v_v_ref
                 + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
+        if not rest or p.dob_in_landing:
+            Q -= self.d_hat   # the flow that reaches the valve is the flow the law designed
         # seated: within the seat band; once holding, within twice the band (a noisy reading
         # must not toggle hold and landing, each hold start being a branch flip)
         if rest and (x_meas <= p.seat_band or (self.holding and x_meas <= 2.0 * p.seat_band)):

@@ -282,6 +282,12 @@ class ControllerParams(_DriveParams):
     omega_observer: float = P(1.0e4, "rad/s", 0, 1e6, "poles of the (velocity, pressure) observer", lo_open=True)
     observer_flow: int = P(1, "", 0, 1, "flow driving the observer: 0 the commanded Q_th, 1 the measured servo position",
                            kind="int")
+    disturbance_observer: bool = P(False, "", 0, 1, "estimate and cancel a lumped flow disturbance (flow gain, "
+                                   "leakage) with an extended-state observer (off: it costs 0.16 % of the lift "
+                                   "on the nominal plant; see docs/model.md 5.8)", kind="bool")
+    omega_dob: float = P(2.0e4, "rad/s", 0, 5e4, "poles of the disturbance observer", lo_open=True)
+    dob_in_landing: bool = P(True, "", 0, 1, "cancel the estimated disturbance in the landing too", kind="bool")
+    dob_limit: float = P(0.2e-3, "m", 0, 1e-2, "bound of the estimated disturbance, as a servo opening (d_max / K_q)")
     inner_accel_ff: float = P(1.0, "", 0, 1, "weight of the differenced reference acceleration in the inner law")
     eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
                         "drive: the hold needs no fast correction)", lo_open=True)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from camless_fmu.physics.controller import CascadeController, Sampled
+from camless_fmu.physics.controller import CascadeController
+from camless_fmu.physics.sampling import Sampled
 from camless_fmu.physics.params import ControllerModel, PIDParams
 from camless_fmu.physics.timing import NO_STAMP
 
