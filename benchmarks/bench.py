@@ -39,10 +39,9 @@ def _case(name, cycles, fmu_dir):
     system = default_system(fmu_dir)
     conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
     if name.startswith("master"):
-        from camless_fmu.cosim.master import FmuSlave, Master
+        from camless_fmu.cosim.master import Master
 
-        m = Master([FmuSlave(c.name, c.source) for c in system.components], conns,
-                   scheme="gauss-seidel" if name == "master-gs" else "jacobi")
+        m = Master.from_system(system, scheme="gauss-seidel" if name == "master-gs" else "jacobi")
         t0 = time.perf_counter()
         r = m.run(stop, record=["hydraulic.x_v"])
         return time.perf_counter() - t0, n, r.loop_time

@@ -17,12 +17,11 @@ import sys
 
 
 def child(cycles, fmus):
-    from camless_fmu.cosim.master import FmuSlave, Master
+    from camless_fmu.cosim.master import Master
     from camless_fmu.cosim.system import default_system
 
     s = default_system(fmus)
-    m = Master([FmuSlave(c.name, c.source) for c in s.components],
-               [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in s.connections])
+    m = Master.from_system(s)
     m.run(cycles * 750 * 20e-6, record=["hydraulic.x_v"], record_every=750)
     print(json.dumps(dict(cycles=cycles, peak_rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)), flush=True)
     os._exit(0)

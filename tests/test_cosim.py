@@ -1,8 +1,6 @@
 """The real FMUs in the master: monolithic agreement, SSP round trip, swapping, scenarios, CLI."""
 
 import json
-import shutil
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +8,7 @@ import pytest
 
 from camless_fmu.cli import main as cli
 from conftest import rewrite_zip
-from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master
+from camless_fmu.cosim.master import Master
 from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
 from camless_fmu.cosim.runner import run_scenario
 from camless_fmu.cosim.scenario import ScenarioError, load_scenario, scenario_from_dict
@@ -22,11 +20,8 @@ LIFT = 8e-3
 
 def run_system(system, scheme="gauss-seidel", step=20e-6, stop=0.015, record=("hydraulic.x_v", "lift.x_v_ref"),
                propagate_init=True):
-    slaves = [FmuSlave(c.name, c.source) for c in system.components]
-    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
-    params = {c.name: c.parameters for c in system.components if c.parameters}
-    return Master(slaves, conns, step=step, scheme=scheme, parameters=params,
-                  propagate_init=propagate_init).run(stop, record=list(record))
+    return Master.from_system(system, step=step, scheme=scheme,
+                              propagate_init=propagate_init).run(stop, record=list(record))
 
 
 def test_cosimulation_reproduces_the_monolithic_loop(fmu_dir):

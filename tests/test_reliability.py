@@ -12,7 +12,6 @@ from conftest import rewrite_zip
 from camless_fmu.physics.hydraulic import HydraulicPlant
 from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master, MasterError
 from standins import PythonSlave
-from camless_fmu.physics.params import ParameterError
 from camless_fmu.physics.piezo import PiezoElectrical
 from camless_fmu.cosim.runner import run_scenario, simulate_system
 from camless_fmu.cosim.scenario import scenario_from_dict

@@ -98,7 +98,7 @@ def test_a_profile_resting_at_1e9_m_lands_as_well_as_the_nominal_one(fmu_dir):
     1e-9 m replaces the lift FMU."""
     from standins import PythonSlave
 
-    from camless_fmu.cosim.master import FmuSlave, Master
+    from camless_fmu.cosim.master import Master
     from camless_fmu.physics.lift import LiftProfile
 
     profile = LiftProfile()
@@ -117,9 +117,7 @@ def test_a_profile_resting_at_1e9_m_lands_as_well_as_the_nominal_one(fmu_dir):
             return self._at(t + h)
 
     s = default_system(fmu_dir)
-    slaves = [OffsetProfile("lift") if c.name == "lift" else FmuSlave(c.name, c.source) for c in s.components]
-    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in s.connections]
-    res = Master(slaves, conns, step=20e-6).run(round(profile.cycle_time / 20e-6) * 20e-6, record=RECORD)
+    res = Master.from_system(s, slaves=[OffsetProfile("lift")]).run(round(profile.cycle_time / 20e-6) * 20e-6, record=RECORD)
     m = metrics(res)
     nominal = _run(fmu_dir, "gauss-seidel")[1]
     assert m["landed"] and m["seating_velocity"] <= max(0.1, 1.2 * nominal["seating_velocity"])

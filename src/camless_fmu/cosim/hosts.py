@@ -44,7 +44,7 @@ def run_libcosim(system: System, stop_time: float, step: float = 20e-6, record=N
         raise MasterError(f"libcosim keeps time in integer nanoseconds; {step} s is not a whole number of them")
     n = int(round(stop_time / step))
     ex = CosimExecution.from_step_size(step_size=step_ns)
-    idx, vr, types = {}, {}, {}
+    idx, vr = {}, {}
     for c in system.components:
         ports = fmu_ports(c.source)
         i = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(c.source), instance_name=c.name))

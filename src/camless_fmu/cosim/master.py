@@ -24,7 +24,6 @@ value arrays.
 
 from __future__ import annotations
 
-import collections
 import ctypes
 import logging
 import time as _time
@@ -34,6 +33,7 @@ import numpy as np
 from camless_fmu.cosim.result import (STATUS, AlgebraicLoopError, Checkpoint, CoSimulationError,
                                       MasterError, Result)
 from camless_fmu.cosim.slaves import FmuSlave, SlaveBase
+from camless_fmu.cosim.ordering import gauss_seidel_order, topological_order
 from camless_fmu.cosim.units import check_units
 
 __all__ = ["Master", "FmuSlave", "SlaveBase", "Result", "Checkpoint", "CoSimulationError",
@@ -65,9 +65,22 @@ class Master:
         self.parameters = parameters or {}
         self.propagate_init = propagate_init
         self._check_connections()
-        self.order = self._gauss_seidel_order(order)
-        self.init_order = self._topological("init")
+        self.order = gauss_seidel_order(self.slaves, self.connections, order)
+        self.init_order = topological_order(self.slaves, self.connections, "init")
         self._callbacks = None
+
+    @classmethod
+    def from_system(cls, system, step: float = 20e-6, scheme: str = "gauss-seidel", order=None,
+                    parameters=None, slaves=None, **kwargs) -> "Master":
+        """A master over a :class:`~camless_fmu.cosim.system.System`: one :class:`FmuSlave` per
+        component (``slaves`` may replace some by name), its connections, and its parameter
+        values unless ``parameters`` is given."""
+        given = {s.name: s for s in (slaves or ())}
+        built = [given.get(c.name) or FmuSlave(c.name, c.source) for c in system.components]
+        conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
+        if parameters is None:
+            parameters = {c.name: dict(c.parameters) for c in system.components if c.parameters}
+        return cls(built, conns, step=step, scheme=scheme, order=order, parameters=parameters, **kwargs)
 
     # -- checks and graphs -------------------------------------------------------------------
     def _check_connections(self):
@@ -86,94 +99,6 @@ class Master:
                 raise MasterError(f"input {dst}.{inp} is fed twice")
             fed[(dst, inp)] = (src, out)
         self.feeds = fed
-
-    def _edges(self, kind):
-        """Component-level direct-dependency edges src -> dst with one variable path each."""
-        edges = collections.defaultdict(list)
-        for src, out, dst, inp in self.connections:
-            d = self.by_name[dst]
-            deps = d.out_deps if kind == "step" else d.init_deps
-            for o, di in deps.items():
-                if di is None or inp in di:
-                    edges[(src, dst)].append(f"{src}.{out} -> {dst}.{inp} -> {dst}.{o}")
-                    break
-        return edges
-
-    def _variable_loop(self, kind):
-        """A cycle of direct dependencies between variables, as a list of 'comp.var', or None."""
-        succ = collections.defaultdict(list)
-        for src, out, dst, inp in self.connections:
-            succ[(src, out)].append((dst, inp))
-        for sl in self.slaves:
-            deps = sl.out_deps if kind == "step" else sl.init_deps
-            for o, di in deps.items():
-                for i in (sl.inputs if di is None else di):
-                    succ[(sl.name, i)].append((sl.name, o))
-        colour, stack = {}, []
-
-        def visit(n):
-            colour[n] = 1
-            stack.append(n)
-            for m in succ[n]:
-                if colour.get(m) == 1:
-                    return stack[stack.index(m):] + [m]
-                if colour.get(m) is None:
-                    found = visit(m)
-                    if found:
-                        return found
-            stack.pop()
-            colour[n] = 2
-            return None
-
-        for n in list(succ):
-            if colour.get(n) is None:
-                found = visit(n)
-                if found:
-                    return [f"{c}.{v}" for c, v in found]
-        return None
-
-    def _topological(self, kind, explicit=None):
-        """Component order respecting direct dependencies; an algebraic loop is an error.
-
-        A cycle between components that is not a cycle between variables (A.y1 -> B.u -> B.y2
-        -> A.v with A.y1 not depending on A.v) is not a loop: the order then follows the system
-        file there, and initialization repeats its propagation until the values settle.
-        """
-        loop = self._variable_loop(kind)
-        if loop:
-            raise AlgebraicLoopError(
-                f"algebraic loop ({'stepping' if kind == 'step' else 'initialization'}) through "
-                f"{', '.join(sorted({v.split('.')[0] for v in loop}))}: " + " -> ".join(loop))
-        edges = self._edges(kind)
-        names = [s.name for s in self.slaves]
-        succ = collections.defaultdict(set)
-        indeg = {n: 0 for n in names}
-        for a, b in edges:
-            if a != b and b not in succ[a]:
-                succ[a].add(b)
-                indeg[b] += 1
-        out, left = [], list(names)
-        while left:
-            ready = [n for n in left if indeg[n] == 0] or [left[0]]
-            n = ready[0]
-            left.remove(n)
-            out.append(n)
-            for m in succ[n]:
-                indeg[m] -= 1
-        return out
-
-    def _gauss_seidel_order(self, explicit):
-        derived = self._topological("step")
-        if explicit is None:
-            return derived
-        explicit = list(explicit)
-        if sorted(explicit) != sorted(self.by_name):
-            raise MasterError(f"order {explicit} must name every component once: {sorted(self.by_name)}")
-        pos = {n: i for i, n in enumerate(explicit)}
-        for (a, b), why in self._edges("step").items():
-            if pos[a] > pos[b]:
-                log.warning("order %s steps %s before %s although %s", explicit, b, a, why[0])
-        return explicit
 
     # -- logging -----------------------------------------------------------------------------
     def _make_callbacks(self):
@@ -250,6 +175,74 @@ class Master:
         raise CoSimulationError(f"{s.name} returned {STATUS[status]} in fmi2DoStep at t = {t:.9g} s: {text}",
                                 component=s.name, time=t, status=STATUS[status], messages=msgs, result=result)
 
+    def _record_plan(self, record):
+        """Checked (component, variable) pairs, their units, and where each value is read."""
+        record = [tuple(r.split(".", 1)) if isinstance(r, str) else tuple(r) for r in (record or [])]
+        for comp, var in record:
+            if comp not in self.by_name or (var not in self.by_name[comp].outputs
+                                             and var not in self.by_name[comp].inputs):
+                raise MasterError(f"cannot record {comp}.{var}: no such output or input")
+        self._bind(record)
+        units = {f"{c}.{v}": (self.by_name[c].outputs.get(v) if v in self.by_name[c].outputs
+                              else self.by_name[c].inputs[v]) for c, v in record}
+        plan = []
+        for c, v in record:
+            if (c, v) in self._out_index:
+                plan.append(("buf", c, self._out_index[(c, v)]))
+            elif v in self.by_name[c].inputs and (c, v) in self.feeds:
+                src = self.feeds[(c, v)]
+                plan.append(("buf", src[0], self._out_index[src]))
+            else:
+                plan.append(("get", c, v))
+        return record, units, plan
+
+    def _initialise(self, start_time, stop_time, callbacks, started, resume):
+        """Instantiate, set parameters, propagate the initial outputs through the connections
+        (until they settle), leave initialization; returns the exchanged values."""
+        for s in self.slaves:
+            s.instantiate(start_time, stop_time, callbacks=callbacks)
+            started.append(s)
+            if s.name in self.parameters:
+                s.set_parameters(self.parameters[s.name])
+            s.enter_init()
+        buf = {name: list(self.by_name[name].get_outputs()) for name in self.init_order}
+        for _ in range(len(self.slaves) + 1 if self.propagate_init else 0):
+            changed = False
+            for name in self.init_order:
+                s = self.by_name[name]
+                if self._in[name]:
+                    s.set_inputs(self._inputs_for(name, buf))
+                new = list(s.get_outputs())
+                changed = changed or new != buf[name]
+                buf[name] = new
+            if not changed:
+                break
+        for name in self.init_order:
+            s = self.by_name[name]
+            s.exit_init()
+            buf[name] = list(s.get_outputs())
+        if not self.propagate_init:
+            buf = {name: [0.0] * len(v) for name, v in buf.items()}
+        if resume is not None:
+            for sl in self.slaves:
+                sl.restore_state(resume.states[sl.name])
+            buf = {name: list(v) for name, v in resume.buffers.items()}
+        return buf
+
+    def _teardown(self, started):
+        """Terminate and free every instance; an FMU that failed is freed without terminating."""
+        failed, self._failed_slave = getattr(self, "_failed_slave", None), None
+        for s in started:
+            try:
+                if s is not failed:
+                    s.terminate()
+            except Exception:  # noqa: BLE001 - terminating after a failure must not mask it
+                pass
+            try:
+                s.free()
+            except Exception:  # noqa: BLE001
+                pass
+
     def run(self, stop_time: float, start_time: float = 0.0, record=None, record_every: int = 1,
             progress: bool = False, checkpoint_at: float | None = None, resume: Checkpoint | None = None) -> Result:
         """Simulate from ``start_time`` to ``stop_time``; ``record`` is a list of 'component.variable'.
@@ -265,28 +258,12 @@ class Master:
         if n < 1 or abs(n * h - (stop_time - start_time)) > 1e-6 * h:
             raise MasterError(f"stop time {stop_time} s is not a whole number of {h} s steps after "
                               f"{start_time} s")
-        record = [tuple(r.split(".", 1)) if isinstance(r, str) else tuple(r) for r in (record or [])]
-        for comp, var in record:
-            if comp not in self.by_name or (var not in self.by_name[comp].outputs
-                                             and var not in self.by_name[comp].inputs):
-                raise MasterError(f"cannot record {comp}.{var}: no such output or input")
+        record, units, rec_plan = self._record_plan(record)
         record_every = max(int(record_every), 1)
-        self._bind(record)
         n_rec = (n - k0) // record_every + 1
         data = np.full((n_rec, len(record)), np.nan)
         times = start_time + (k0 + np.arange(n_rec) * record_every) * h
         names = [f"{c}.{v}" for c, v in record]
-        units = {f"{c}.{v}": (self.by_name[c].outputs.get(v) if v in self.by_name[c].outputs
-                              else self.by_name[c].inputs[v]) for c, v in record}
-        rec_plan = []
-        for c, v in record:
-            if (c, v) in self._out_index:
-                rec_plan.append(("buf", c, self._out_index[(c, v)]))
-            elif v in self.by_name[c].inputs and (c, v) in self.feeds:
-                src = self.feeds[(c, v)]
-                rec_plan.append(("buf", src[0], self._out_index[src]))
-            else:
-                rec_plan.append(("get", c, v))
         result = Result(times, {}, units, scheme=self.scheme, step=h, order=list(self.order))
 
         def finish(rows, status, message=""):
@@ -301,40 +278,9 @@ class Master:
         wall = _time.perf_counter()
         steps_done = 0
         rows = 0
-        buf = {}
         started = []
-        failed = None
         try:
-            for s in self.slaves:
-                s.instantiate(start_time, stop_time, callbacks=cb)
-                started.append(s)
-                if s.name in self.parameters:
-                    s.set_parameters(self.parameters[s.name])
-                s.enter_init()
-            # Initialization: propagate initial outputs through the connections.
-            for name in self.init_order:
-                buf[name] = list(self.by_name[name].get_outputs())
-            for _ in range(len(self.slaves) + 1 if self.propagate_init else 0):
-                changed = False
-                for name in self.init_order:
-                    s = self.by_name[name]
-                    if self._in[name]:
-                        s.set_inputs(self._inputs_for(name, buf))
-                    new = list(s.get_outputs())
-                    changed = changed or new != buf[name]
-                    buf[name] = new
-                if not changed:
-                    break
-            for name in self.init_order:
-                s = self.by_name[name]
-                s.exit_init()
-                buf[name] = list(s.get_outputs())
-            if not self.propagate_init:
-                buf = {name: [0.0] * len(v) for name, v in buf.items()}
-            if resume is not None:
-                for sl in self.slaves:
-                    sl.restore_state(resume.states[sl.name])
-                buf = {name: list(v) for name, v in resume.buffers.items()}
+            buf = self._initialise(start_time, stop_time, cb, started, resume)
 
             def record_row(j):
                 for col, (kind, c, x) in enumerate(rec_plan):
@@ -362,7 +308,7 @@ class Master:
                             s.set_inputs(new_in[s.name])
                         st = s.do_step(t, h)
                         if st:
-                            failed = self._status_after_step(s, t, st, finish, rows)
+                            self._status_after_step(s, t, st, finish, rows)
                     for s in slaves:
                         buf[s.name] = s.get_outputs()
                 else:
@@ -371,7 +317,7 @@ class Master:
                             s.set_inputs([buf[a][i] for a, i in srcs[s.name]])
                         st = s.do_step(t, h)
                         if st:
-                            failed = self._status_after_step(s, t, st, finish, rows)
+                            self._status_after_step(s, t, st, finish, rows)
                         buf[s.name] = s.get_outputs()
                 steps_done = k + 1
                 if (steps_done - k0) % record_every == 0:
@@ -396,15 +342,4 @@ class Master:
                 e.result.message = str(e)
             raise
         finally:
-            failed = failed or getattr(self, "_failed_slave", None)
-            self._failed_slave = None
-            for s in started:
-                try:
-                    if s is not failed:
-                        s.terminate()
-                except Exception:  # noqa: BLE001 - terminating after a failure must not mask it
-                    pass
-                try:
-                    s.free()
-                except Exception:  # noqa: BLE001
-                    pass
+            self._teardown(started)

@@ -16,7 +16,7 @@ import numpy as np
 
 from camless_fmu import __version__
 from camless_fmu.fmi.registry import SPECS
-from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master, Result
+from camless_fmu.cosim.master import CoSimulationError, Master, Result
 from camless_fmu.cosim.scenario import DEFAULT_RECORD, Scenario, load_scenario
 from camless_fmu.cosim.system import System, default_system, read_ssp, validate_system
 
@@ -119,10 +119,7 @@ def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time
 
     sc = Scenario(name="adhoc", step=step, scheme=scheme, cycles=cycles, stop_time=stop_time)
     stop = stop_time_for(sc, system)
-    slaves = [FmuSlave(c.name, c.source) for c in system.components]
-    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
-    params = {c.name: dict(c.parameters) for c in system.components if c.parameters}
-    master = Master(slaves, conns, step=step, scheme=scheme, order=order, parameters=params)
+    master = Master.from_system(system, step=step, scheme=scheme, order=order)
     rec = _recordable(master, record or DEFAULT_RECORD, strict=bool(record))
     try:
         return master.run(stop, record=rec)
@@ -202,10 +199,7 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
         system.component(comp).parameters[pname] = value
     ports = validate_system(system)
     stop = stop_time_for(sc, system)
-    slaves = [FmuSlave(c.name, c.source) for c in system.components]
-    conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
-    params = {c.name: dict(c.parameters) for c in system.components if c.parameters}
-    master = Master(slaves, conns, step=sc.step, scheme=sc.scheme, order=sc.order, parameters=params)
+    master = Master.from_system(system, step=sc.step, scheme=sc.scheme, order=sc.order)
     record = _recordable(master, sc.record, strict=sc.record != DEFAULT_RECORD)
     folder = _new_folder(out_dir, sc.name) if write else None
     meta = dict(scenario=sc.as_dict(), status="running", started=_time.strftime("%Y-%m-%dT%H:%M:%S"),

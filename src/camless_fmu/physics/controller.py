@@ -51,15 +51,12 @@ eq. (37). See docs/model.md, section 5, for the derivation and the deviations fr
 
 from __future__ import annotations
 
-import math
-
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
 from camless_fmu.physics.sampling import Sampled
 from camless_fmu.physics.timing import NO_STAMP, LoopTiming
 
 __all__ = ["CascadeController", "Sampled"]
-
 
 class CascadeController(Sampled):
     """The paper's cascade of two sampled Lyapunov laws (Backward or Forward Euler)."""
@@ -73,28 +70,13 @@ class CascadeController(Sampled):
         self.reset()
 
     def reset(self):
-        self.k = 0
-        self.V_in = 0.0
-        self.q = 1
-        self.x_p_ref_prev = None
+        self._reset_common()
         self.v_p_ref_prev = 0.0
-        self.gas_armed = True
-        self.Q_th_ref = 0.0
-        self.x_sk_ref = 0.0
-        self.x_p_ref = 0.0
-        self.s_outer = 0.0
-        self.s_inner = 0.0
-        self.F_gas_model = 0.0
-        self.saturated = False
-        self.a_ref_prev = None
         self.p_hat = 0.0
         self.v_hat = 0.0
-        self.y_play = None
-        self.holding = False
         self.x_land = None
         self.e_int = 0.0
         self.ex_int = 0.0
-        self.v_prev = None
         self.meas_prev = None
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
         m = self.m
@@ -130,13 +112,6 @@ class CascadeController(Sampled):
         L2 = (omega * omega - (1.0 / m.T_M + L1) / m.T_H) * m.T_M / (m.V_M * m.A_AK)
         return L1, L2
 
-    def get_state(self) -> dict:
-        return {k: getattr(self, k) for k in self._STATE}
-
-    def set_state(self, s: dict):
-        for k in self._STATE:
-            setattr(self, k, list(s[k]) if k in ("y_hist", "xp_hist") else s[k])
-
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
               "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
@@ -153,20 +128,6 @@ class CascadeController(Sampled):
     def _eta(self, eta: float) -> float:
         Ts = self.Ts
         return eta / (1.0 + eta * Ts) if self.p.method == 0 else eta
-
-    def gas_model(self, x_v: float, v_ref: float) -> float:
-        """Modelled gas force: armed while seated, applied while the reference opens the valve,
-        dropped once the reference closes it."""
-        m = self.m
-        if x_v <= 1e-6 and v_ref >= 0.0:
-            self.gas_armed = True
-        elif v_ref < 0.0:
-            self.gas_armed = False
-        # only while the reference opens the valve: in the dwell and the landing a noisy reading
-        # near the seat would otherwise re-arm 600 N of feed-forward that holds the valve open
-        if not (self.gas_armed and self.p.gas_feedforward) or v_ref <= 0.0:
-            return 0.0
-        return m.F_gas_peak * math.exp(-max(x_v, 0.0) / m.x_gas)
 
     def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
                t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
@@ -248,12 +209,6 @@ class CascadeController(Sampled):
         x_ref = self.x_sk_ref / m.W
         self.x_p_ref = x_ref
         return self.inner(x_ref, x_p, v_p, (m.x_sk_null + Q_ff / m.K_q) / m.W)
-
-    def _gas_force(self, x: float) -> float:
-        m = self.m
-        if not (self.gas_armed and self.p.gas_feedforward):
-            return 0.0
-        return m.F_gas_peak * math.exp(-max(x, 0.0) / m.x_gas)
 
     def inner(self, x_ref: float, x_p: float, v_p: float, x_ff: float | None = None) -> float:
         """Inner law: piezo position reference and measurement -> drive voltage V_in(k).

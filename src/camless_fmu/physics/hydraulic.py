@@ -53,6 +53,7 @@ import math
 
 import numpy as np
 
+from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.linear import AffineFlow, bisect_event
 from camless_fmu.physics.params import HydraulicParams
 
@@ -123,7 +124,7 @@ class HydraulicPlant:
     def gas_force(self, x_v: float) -> float:
         if not self.gas_armed:
             return 0.0
-        return self.p.F_gas_peak * math.exp(-max(x_v, 0.0) / self.p.x_gas)
+        return gas_force(self.p.F_gas_peak, self.p.x_gas, x_v)
 
     # -- stepping ---------------------------------------------------------------------------
     def _w_free(self, Q: float, F: float):

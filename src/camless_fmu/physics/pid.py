@@ -32,26 +32,10 @@ class PIDCascadeController(Sampled):
               "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "y_play",
               "holding", "a_ref_prev", "v_prev", "y_hist")
 
-    get_state = CascadeController.get_state
-    set_state = CascadeController.set_state
-    gas_model = CascadeController.gas_model
-
     def reset(self):
-        self.k = 0
-        self.V_in = 0.0
-        self.q = 1
+        self._reset_common()
         self.i_outer = 0.0
         self.i_inner = 0.0
-        self.x_p_ref_prev = None
-        self.gas_armed = True
-        self.Q_th_ref = self.x_sk_ref = self.x_p_ref = 0.0
-        self.s_outer = self.s_inner = 0.0
-        self.F_gas_model = 0.0
-        self.saturated = False
-        self.y_play = None
-        self.holding = False
-        self.a_ref_prev = None
-        self.v_prev = None
         self._start()
         self.holding = False
 

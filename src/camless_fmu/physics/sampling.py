@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.timing import InnerPredictor, LoopTiming, OuterPredictor, advance_reference
 
 __all__ = ["Sampled"]
@@ -28,6 +29,49 @@ class Sampled:
         m = self.m
         self.predictor = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, Ts)
         self.outer_predictor = OuterPredictor(m, Ts)
+
+    def _reset_common(self):
+        """The state both laws start from (before :meth:`_start` puts it at the hold)."""
+        self.k = 0
+        self.V_in = 0.0
+        self.q = 1
+        self.x_p_ref_prev = None
+        self.gas_armed = True
+        self.Q_th_ref = self.x_sk_ref = self.x_p_ref = 0.0
+        self.s_outer = self.s_inner = 0.0
+        self.F_gas_model = 0.0
+        self.saturated = False
+        self.y_play = None
+        self.holding = False
+        self.a_ref_prev = None
+        self.v_prev = None
+
+    def get_state(self) -> dict:
+        return {k: getattr(self, k) for k in self._STATE}
+
+    def set_state(self, s: dict):
+        for k in self._STATE:
+            setattr(self, k, list(s[k]) if k in ("y_hist", "xp_hist") else s[k])
+
+    def gas_model(self, x_v: float, v_ref: float) -> float:
+        """Modelled gas force: armed while seated, applied while the reference opens the valve,
+        dropped once the reference closes it."""
+        m = self.m
+        if x_v <= 1e-6 and v_ref >= 0.0:
+            self.gas_armed = True
+        elif v_ref < 0.0:
+            self.gas_armed = False
+        # only while the reference opens the valve: in the dwell and the landing a noisy reading
+        # near the seat would otherwise re-arm 600 N of feed-forward that holds the valve open
+        if not (self.gas_armed and self.p.gas_feedforward) or v_ref <= 0.0:
+            return 0.0
+        return gas_force(m.F_gas_peak, m.x_gas, x_v)
+
+    def _gas_force(self, x: float) -> float:
+        m = self.m
+        if not (self.gas_armed and self.p.gas_feedforward):
+            return 0.0
+        return gas_force(m.F_gas_peak, m.x_gas, x)
 
     def hold_voltage(self) -> float:
         """Drive voltage that holds the seated valve: the servo at x_null - hold_opening.

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from camless_fmu.physics.gas import gas_force_array
 from camless_fmu.physics.lift import LiftProfile
 from camless_fmu.physics.params import HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
 
@@ -40,7 +41,7 @@ def event_demand(piezo=None, servo=None, hyd=None, lift=None, V_range=(0.0, 150.
     x, v, a, j = X.T
     a_m, b_m, c_m, d_m = hyd.transfer_coefficients()
     opening = v >= 0
-    F = np.where(opening, hyd.F_gas_peak * np.exp(-x / hyd.x_gas), 0.0)
+    F = np.where(opening, gas_force_array(hyd.F_gas_peak, hyd.x_gas, x), 0.0)
     dF = -F * v / hyd.x_gas
     Q = (a_m * j + b_m * a + c_m * v + hyd.V_M * (F + hyd.T_H * dF)) / d_m
     x_o = Q / hyd.K_q
