@@ -271,22 +271,43 @@ def test_several_instances_and_reset(fmu, runner):
     assert a.get("x_p") == pytest.approx(hold_point()["x_p"], rel=1e-12)   # back at its start
 
 
+DRIVE = {
+    "PiezoElectrical": dict(V_in=120.0),
+    "MechanicalServoValve": dict(dx_p=40e-6),
+    "HydraulicValvePlant": dict(x_sk=0.45e-3),
+    "ValveLiftProfile": {},
+    "CascadeController": dict(x_v_ref=1e-3, v_v_ref=1.0, a_v_ref=1e3),
+    "PIDCascadeController": dict(x_v_ref=1e-3, v_v_ref=1.0, a_v_ref=1e3),
+    "PositionSensor": dict(x_v_true=2e-3),
+}
+
+
 @pytest.mark.parametrize("name", NAMES + ["PositionSensor"])
 def test_two_instances_and_reset_of_every_fmu(fmu, runner, name):
-    a = runner(fmu(name), name="a")
-    b = runner(fmu(name), name="b")
+    t0 = 3.0e-3 if name == "ValveLiftProfile" else 0.0   # the profile moves from its event on
+    a = runner(fmu(name), name="a", start=t0)
+    b = runner(fmu(name), name="b", start=t0)
     for r in (a, b):
         r.init_done()
     outs = [v.name for v in a.md.modelVariables if v.causality == "output"]
+    start = a.get(*outs)
+
+    def drive(r):
+        # inputs that move every FMU away from its start
+        r.set(**{k: v for k, v in DRIVE[name].items() if k in r.vr})
+        r.step(20e-6)
+
     for _ in range(20):
-        a.step(20e-6)
+        drive(a)
     first = a.get(*outs)
-    b.step(20e-6)                                  # the other instance is independent
+    assert first != start                          # something was stepped
+    drive(b)                                       # the other instance is independent
     a.f.reset()
-    a.f.setupExperiment(startTime=0.0)
+    a.f.setupExperiment(startTime=t0)
     a.f.enterInitializationMode()
     a.f.exitInitializationMode()
-    a.t = 0.0
+    a.t = t0
+    assert a.get(*outs) == start                   # Reset goes back to the start
     for _ in range(20):
-        a.step(20e-6)
-    assert a.get(*outs) == first                   # after Reset the same trajectory again
+        drive(a)
+    assert a.get(*outs) == first                   # and the same trajectory again

@@ -112,10 +112,9 @@ def test_gas_force_reaches_the_piezo_as_a_few_newtons(fmu_dir):
     r1, r0 = simulate_system(s1), simulate_system(s0)
     dF = np.abs(r1["servo.F_load"] - r0["servo.F_load"]).max()
     assert r1["hydraulic.F_gas"].max() == pytest.approx(700.0)
-    assert 1.0 < dF < 35.0                      # measured 19.9 N: 2.8 % of the gas force
+    assert 1.0 < dF < 35.0                      # measured 7.1 N: 1.0 % of the gas force
 
 
-@pytest.mark.slow
 def test_found_in_closed_loop_inner_loop(fmu_dir):
     be = {eta: run(fmu_dir, controller__eta_inner=eta)["max_position_error"] for eta in (3.16e4, 1e5, 1e6)}
     fe = {eta: run(fmu_dir, controller__method=1, controller__eta_inner=eta)["max_position_error"]
@@ -126,7 +125,6 @@ def test_found_in_closed_loop_inner_loop(fmu_dir):
     assert fe[1e6] > 5 * fe[1e5]
 
 
-@pytest.mark.slow
 def test_found_in_closed_loop_outer_loop(fmu_dir):
     # The outer loop is not protected by Backward Euler: its Euler model of the hydraulic
     # dynamics over one sample does not hold, and a large eta makes the error grow.

@@ -33,6 +33,7 @@ def _chirp(n, lo, hi, f0=100.0, f1=3000.0, h=H):
     return lo + (hi - lo) * 0.5 * (1 - np.cos(2 * math.pi * (f0 * t + (f1 - f0) * t ** 2 / (2 * T))))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["step", "chirp"])
 def test_piezo_accuracy_against_radau(kind):
     pz = PiezoElectrical()
@@ -49,6 +50,7 @@ def test_piezo_accuracy_against_radau(kind):
     assert np.abs(got[:, 0] - ref[:, 0]).max() < 1e-3 * np.abs(ref[:, 0]).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["step", "chirp"])
 def test_servo_accuracy_against_radau(kind):
     sv = ServoValve()
@@ -65,6 +67,7 @@ def test_servo_accuracy_against_radau(kind):
     assert np.abs(got[:, 1] - ref[:, 1]).max() < 1e-3 * np.abs(ref[:, 1]).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["step", "chirp"])
 def test_hydraulic_accuracy_against_radau(kind):
     p = HydraulicParams()
@@ -172,3 +175,23 @@ def test_piezo_without_hysteresis_band():
     for _ in range(5):
         pz.step(0.0, 0.0, H)
     assert abs(pz.V_z) < 10.0
+
+
+def test_derived_coefficients_against_hand_derived_numbers():
+    """The coefficients the cores and the controller derive from the parameter records, worked
+    out by hand from the nominal values (so a wrong formula fails here, not in a later test)."""
+    from camless_fmu.physics.params import HydraulicParams, PiezoElectricalParams, ServoValveParams
+
+    sv, hy, pz = ServoValveParams(), HydraulicParams(), PiezoElectricalParams()
+    assert sv.a_n == pytest.approx(0.015 / 3 + 100 * 2e-3, rel=1e-12)          # 0.205 kg
+    assert sv.b_n == pytest.approx(20 + 100 * (10 + 30), rel=1e-12)            # 4020 N s/m
+    assert sv.c_n == pytest.approx(5.1e7 + 1e6 + 100 * 2e4, rel=1e-12)         # 5.4e7 N/m
+    assert hy.T_H == pytest.approx(0.2e-3, rel=1e-12)                          # V/(beta G_p)
+    assert hy.V_H == pytest.approx(1.4e9 * 0.2e-3 / 2e-6, rel=1e-12)           # 1.4e11 Pa s/m3
+    assert hy.V_M == pytest.approx(2e-3 / 0.08, rel=1e-12)                     # T_M / m_v
+    assert hy.K_q == pytest.approx(3.27494, rel=1e-5)                          # 0.61*0.035*sqrt(2e7/850)
+    a_m, b_m, c_m, d_m = hy.transfer_coefficients()
+    assert (a_m, b_m) == (pytest.approx(4e-7), pytest.approx(2.2e-3))
+    assert d_m == pytest.approx(1.4e11 * 0.025 * 1.13e-4, rel=1e-12)           # 395500
+    assert c_m == pytest.approx(1 + 395500 * (1.13e-4 + 1e-7), rel=1e-12)      # 45.73
+    assert pz.coupling_k2 == pytest.approx(0.5, rel=1e-12)

@@ -32,7 +32,6 @@ def test_cosimulation_reproduces_the_monolithic_loop(fmu_dir):
     np.testing.assert_allclose(r["lift.x_v_ref"], mono["x_v_ref"], rtol=0, atol=1e-12)
 
 
-@pytest.mark.slow
 def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir):
     ref = simulate_monolithic(ActuatorConfig(), step=1e-6)
     errs = {}

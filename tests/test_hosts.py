@@ -1,4 +1,5 @@
-"""The FMUs in a third-party engine: OSP libcosim (libcosimpy)."""
+"""The FMUs in hosts this project did not write: OSP libcosim, a plain C importer, fmpy's
+container FMU; and an FMU copied away from the source tree."""
 
 import numpy as np
 import pytest
@@ -7,12 +8,12 @@ from camless_fmu.cosim.runner import run_scenario, simulate_system
 from camless_fmu.cosim.scenario import scenario_from_dict
 from camless_fmu.cosim.system import default_system
 
-pytest.importorskip("libcosimpy")
 
 LIFT = 8e-3
 
 
 def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
+    pytest.importorskip("libcosimpy")
     from camless_fmu.cosim.hosts import run_libcosim
 
     system = default_system(fmu_dir)
@@ -28,6 +29,7 @@ def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
 
 
 def test_libcosim_gets_the_parameters(fmu_dir):
+    pytest.importorskip("libcosimpy")
     from camless_fmu.cosim.hosts import run_libcosim
 
     system = default_system(fmu_dir)
@@ -37,6 +39,7 @@ def test_libcosim_gets_the_parameters(fmu_dir):
 
 
 def test_any_scenario_runs_through_libcosim(fmu_dir, tmp_path):
+    pytest.importorskip("libcosimpy")
     out = run_scenario(scenario_from_dict({"name": "lc", "parameters": {"lift": {"rpm": 7000.0}}}),
                        out_dir=tmp_path, fmu_dir=fmu_dir, engine="libcosim")
     assert out.result.status == "complete"
