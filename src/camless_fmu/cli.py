@@ -8,6 +8,9 @@ import os
 import sys
 from pathlib import Path
 
+from camless_fmu.analysis import REPORT_NAMES
+from camless_fmu.cosim.result import SCHEMES
+
 __all__ = ["main"]
 
 DEFAULT_SCENARIO = "exhaust-8000rpm"
@@ -207,7 +210,7 @@ def build_parser():
     p = argparse.ArgumentParser(prog="camless-fmu", description="FMI co-simulation of a piezo-hydraulic camless valve actuator")
     p.add_argument("-v", "--verbose", action="store_true", help="log FMU messages and master decisions")
     sub = p.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="build the six FMUs")
+    b = sub.add_parser("build", help="build the FMUs (every component FMU of the project)")
     b.add_argument("--dest", default="fmus")
     b.set_defaults(func=cmd_build)
     bc = sub.add_parser("build-container", help="the whole actuator as one FMU (fmpy's container FMU)")
@@ -219,7 +222,7 @@ def build_parser():
     r.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
     r.add_argument("--out", default="results", help="folder for the result folders")
     r.add_argument("--fmus", default="fmus", help="folder of the FMUs (built when missing or stale)")
-    r.add_argument("--scheme", choices=["jacobi", "gauss-seidel"])
+    r.add_argument("--scheme", choices=SCHEMES)
     r.add_argument("--step", type=float, help="communication step [s]")
     r.add_argument("--cycles", type=float, help="engine cycles to simulate")
     r.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
@@ -253,12 +256,12 @@ def build_parser():
     sw.add_argument("--workers", type=int, default=2)
     sw.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
     sw.add_argument("--cycles", type=float, default=1.0)
-    sw.add_argument("--scheme", choices=["jacobi", "gauss-seidel"], default="gauss-seidel")
+    sw.add_argument("--scheme", choices=SCHEMES, default="gauss-seidel")
     sw.add_argument("--controller", default="CascadeController")
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(func=cmd_sweep)
     rp = sub.add_parser("report", help="measure the paper's figures and claims (writes docs/results/)")
-    rp.add_argument("name", choices=["controllers", "faults", "force", "eta", "error-models", "coupling", "loops", "all"])
+    rp.add_argument("name", choices=[*REPORT_NAMES, "all"])
     rp.add_argument("--out", default="docs/results")
     rp.add_argument("--fmus", default="fmus")
     rp.set_defaults(func=cmd_report)

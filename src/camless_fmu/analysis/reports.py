@@ -30,6 +30,8 @@ from camless_fmu.physics.params import ControllerParams, PiezoElectricalParams  
 from camless_fmu.cosim.runner import ensure_fmus, metrics, simulate_system  # noqa: E402
 from camless_fmu.cosim.system import default_system  # noqa: E402
 
+from camless_fmu.analysis import REPORT_NAMES  # noqa: E402
+
 __all__ = ["REPORTS", "run_report"]
 
 LIFT = 8e-3
@@ -323,6 +325,7 @@ def report_faults(out: Path, fmu_dir) -> str:
 
 REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
            "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops}
+assert tuple(REPORTS) == REPORT_NAMES, "camless_fmu.analysis.REPORT_NAMES must list REPORTS"
 
 
 def run_report(name: str, out="docs/results", fmu_dir="fmus") -> Path:

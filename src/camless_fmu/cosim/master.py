@@ -30,7 +30,7 @@ import time as _time
 
 import numpy as np
 
-from camless_fmu.cosim.result import (STATUS, AlgebraicLoopError, Checkpoint, CoSimulationError,
+from camless_fmu.cosim.result import (SCHEMES, STATUS, AlgebraicLoopError, Checkpoint, CoSimulationError,
                                       MasterError, Result)
 from camless_fmu.cosim.slaves import FmuSlave, SlaveBase
 from camless_fmu.cosim.ordering import gauss_seidel_order, topological_order
@@ -46,7 +46,7 @@ _CALLBACKS_ALIVE = []
 class Master:
     """Fixed-step master over slaves and connections ``(src, output, dst, input)``."""
 
-    SCHEMES = ("jacobi", "gauss-seidel")
+    SCHEMES = SCHEMES
 
     def __init__(self, slaves, connections, step: float = 20e-6, scheme: str = "gauss-seidel",
                  order=None, parameters=None, propagate_init: bool = True):

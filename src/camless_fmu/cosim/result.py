@@ -6,7 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Result", "Checkpoint", "CoSimulationError", "AlgebraicLoopError", "MasterError", "STATUS"]
+__all__ = ["SCHEMES", "Result", "Checkpoint", "CoSimulationError", "AlgebraicLoopError", "MasterError", "STATUS"]
+
+#: the communication schemes of the master
+SCHEMES = ("jacobi", "gauss-seidel")
 
 #: FMI 2.0 status names by value (and 'pending')
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]

@@ -33,6 +33,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from camless_fmu.cosim.result import SCHEMES
+
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "find_scenario", "list_scenarios",
            "DEFAULT_RECORD", "PLOTS", "SCENARIO_DIR"]
 
@@ -129,8 +131,8 @@ def scenario_from_dict(data: dict, path: Path | None = None) -> Scenario:
             setattr(sc, k, x)
     if "cycles" in data and "stop_time" in data:
         _fail(where, "give either 'cycles' or 'stop_time', not both")
-    if sc.scheme not in ("jacobi", "gauss-seidel"):
-        _fail(where, f"key 'scheme' = {sc.scheme!r} must be 'jacobi' or 'gauss-seidel'")
+    if sc.scheme not in SCHEMES:
+        _fail(where, f"key 'scheme' = {sc.scheme!r} must be {' or '.join(repr(x) for x in SCHEMES)}")
     if sc.record_every < 1:
         _fail(where, f"key 'record_every' = {sc.record_every} must be at least 1")
     for k in ("order", "record", "plots"):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 
 from camless_fmu.cosim.result import STATUS, CoSimulationError, MasterError
+from camless_fmu.cosim.units import variable_unit as unit
 
 __all__ = ["SlaveBase", "FmuSlave"]
 
@@ -52,7 +53,6 @@ class FmuSlave(SlaveBase):
         self.unzip_dir = extract(str(self.path), unzipdir=unzip_dir)
         self._check_pythonfmu_resources()
         self.vars = {v.name: v for v in self.md.modelVariables}
-        unit = lambda v: v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""  # noqa: E731
         self.inputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "input"}
         self.outputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "output"}
         self.types = {v.name: v.type for v in self.md.modelVariables}

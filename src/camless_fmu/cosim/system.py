@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, tostring
 
-from camless_fmu.cosim.units import check_units
+from camless_fmu.cosim.units import check_units, variable_unit
 
 __all__ = ["Component", "Connection", "System", "SystemError_", "default_system", "write_ssp",
            "read_ssp", "fmu_ports", "validate_system", "DEFAULT_COMPONENTS"]
@@ -126,7 +126,7 @@ def fmu_ports(fmu_path) -> dict:
         raise SystemError_(f"FMU {path} does not support co-simulation")
     ports = dict(inputs={}, outputs={}, parameters={}, types={}, model_name=md.modelName, md=md)
     for v in md.modelVariables:
-        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+        unit = variable_unit(v)
         ports["types"][v.name] = v.type
         if v.causality == "input":
             ports["inputs"][v.name] = unit

@@ -9,9 +9,14 @@ from __future__ import annotations
 
 import logging
 
-__all__ = ["check_units"]
+__all__ = ["check_units", "variable_unit"]
 
 log = logging.getLogger("camless_fmu.cosim.units")
+
+
+def variable_unit(v) -> str:
+    """The unit of an fmpy model variable: its own, else its declared type's, else ''."""
+    return v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
 
 
 def check_units(unit_out: str, unit_in: str, label: str, error=ValueError) -> None:

@@ -139,7 +139,7 @@ class CascadeController(Sampled):
         """
         m, p, Ts = self.m, self.p, self.Ts
         # Pressure estimate: the model's pressure block driven by the measured servo position
-        # (W x_p) and valve velocity of the last sample, integrated exactly over Ts.
+        # (W x_p) and valve velocity of the last sample, forward Euler over Ts.
         F_gas = self.gas_model(x_v, v_v_ref)
         self._update_pressure(x_p, v_v, x_v, F_gas)
         # Outer law on x = [x_v, v_v, a_v], a_v from the mechanical block and the pressure estimate.

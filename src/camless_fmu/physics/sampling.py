@@ -200,7 +200,7 @@ class Sampled:
         self.y_play = y
 
     def on_grid(self, t: float) -> bool:
-        """True when ``t`` is a sampling instant (to 1e-9 of a sample)."""
+        """True when ``t`` is a sampling instant (to 1e-6 of a sample)."""
         n = t / self.Ts
         return abs(n - round(n)) < 1e-6
 
