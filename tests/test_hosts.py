@@ -112,11 +112,12 @@ def test_each_fmu_in_a_plain_c_importer(fmu_dir, tmp_path, importer, name):
     unzip = tmp_path / "fmu"
     with zipfile.ZipFile(path) as z:
         z.extractall(unzip)
-    env = dict(os.environ, LD_PRELOAD=LIBPYTHON)     # the host provides libpython (import guide)
+    # no LD_PRELOAD, PYTHONHOME or PYTHONPATH: the FMU finds libpython and its environment
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
     p = subprocess.run([str(importer), str(unzip), md.coSimulation.modelIdentifier, md.guid, repr(h), str(n),
                         str(vr[inp]) if inp else "-1", repr(value)] + [str(vr[o]) for o in outs],
                        capture_output=True, text=True, env=env, timeout=120)
-    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.returncode == 0, p.stderr[-2000:]        # a normal exit, destructors included
     lines = p.stdout.strip().splitlines()
     assert lines[-1] == "state-roundtrip ok"
     got = np.array([[float(x) for x in line.split(",")] for line in lines[:-1]])
@@ -204,3 +205,48 @@ def test_import_guide_commands(fmu_dir, tmp_path):
     p = subprocess.run([sys.executable, "-c", "import sysconfig, os; print(os.path.join(sysconfig.get_config_var("
                         "'LIBDIR'), sysconfig.get_config_var('LDLIBRARY')))"], capture_output=True, text=True)
     assert os.path.exists(p.stdout.strip())
+
+
+def test_export_library_is_corrected(fmu_dir, tmp_path):
+    """The built Linux library: libpython needed with a run path, and the unload finalizer that
+    released pythonfmu's state a second time at exit pointed at the empty _fini."""
+    import struct
+
+    from camless_fmu.fmi.binary import _sections, disable_unload_finalizer
+
+    with zipfile.ZipFile(fmu_dir / "CascadeController.fmu") as z:
+        data = z.read("binaries/linux64/CascadeController.so")
+    assert disable_unload_finalizer(data) == (data, False)      # nothing left to correct
+    sec = _sections(data)
+    fa = sec[".fini_array"]
+    entries = [struct.unpack_from("<Q", data, fa["offset"] + i)[0] for i in range(0, fa["size"], 8)]
+    fini = next(v for off in range(sec[".dynamic"]["offset"], sec[".dynamic"]["offset"] + sec[".dynamic"]["size"], 16)
+                for tag, v in [struct.unpack_from("<qQ", data, off)] if tag == 13)
+    assert fini in entries
+    so = tmp_path / "lib.so"
+    so.write_bytes(data)
+    needed = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True).stdout
+    assert "libpython" in needed and os.path.dirname(LIBPYTHON) in needed
+
+
+def test_fmpy_script_exits_cleanly(fmu_dir, tmp_path):
+    """A plain fmpy script that instantiates, steps, frees and returns from the interpreter
+    normally (finalization included); 30 runs per FMU in benchmarks/exit_clean.py."""
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys\n"
+        "from fmpy import extract, read_model_description\n"
+        "from fmpy.fmi2 import FMU2Slave\n"
+        "md = read_model_description(sys.argv[1])\n"
+        "f = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]),\n"
+        "              modelIdentifier=md.coSimulation.modelIdentifier, instanceName='x')\n"
+        "f.instantiate(); f.setupExperiment(startTime=0.0)\n"
+        "f.enterInitializationMode(); f.exitInitializationMode()\n"
+        "for k in range(50):\n"
+        "    f.doStep(k * 20e-6, 20e-6)\n"
+        "f.terminate(); f.freeInstance()\n")
+    for name in ("PiezoElectrical", "CascadeController"):
+        for _ in range(3):
+            p = subprocess.run([sys.executable, str(script), str(fmu_dir / f"{name}.fmu")],
+                               capture_output=True, text=True, timeout=120)
+            assert p.returncode == 0, (name, p.returncode, p.stderr[-500:])

@@ -113,5 +113,5 @@ int main(int argc, char **argv) {
     fmi2FreeInstance(c);
     free(out_vr); free(y); free(y_first);
     fflush(stdout);
-    _Exit(same ? 0 : 5);  /* leave without running the libraries' destructors (see the guide) */
+    return same ? 0 : 5;  /* a normal exit: the libraries' destructors run */
 }

@@ -73,6 +73,23 @@ def runtime_files(model_name: str) -> dict[str, Path]:
     return files
 
 
+def _correct_linux_binary(fmu: Path, name: str) -> None:
+    """Rewrite the archive with pythonfmu's Linux library corrected (``camless_fmu.fmi.binary``)."""
+    import zipfile
+
+    from camless_fmu.fmi.binary import correct_export_library
+
+    member = f"binaries/linux64/{name}.so"
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == member:
+                data = correct_export_library(data, name)
+            zout.writestr(item, data)
+    tmp.replace(fmu)
+
+
 def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = True) -> list[Path]:
     """Build the FMUs named (default: all) into ``dest``; returns the .fmu paths."""
     from pythonfmu import FmuBuilder
@@ -93,5 +110,6 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
                 target.write_bytes(src.read_bytes())
             fmu = FmuBuilder.build_FMU(SCRIPTS_DIR / f"{name}.py", dest=dest,
                                        project_files=[pkg, SCRIPTS_DIR / "_camless_path.py"])
+            _correct_linux_binary(Path(fmu), name)
             out.append(Path(fmu))
     return out
