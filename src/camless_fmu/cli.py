@@ -6,6 +6,8 @@ import argparse
 import logging
 import os
 import sys
+
+import numpy as np
 from pathlib import Path
 
 from camless_fmu.analysis import REPORT_NAMES
@@ -206,6 +208,60 @@ def cmd_report(a):
     return 0
 
 
+def cmd_kit(a):
+    from camless_fmu.analysis.kits import build_kits
+
+    for folder in build_kits(a.dest, a.fmus, a.names or None):
+        print(folder)
+    return 0
+
+
+def cmd_check_import(a):
+    from camless_fmu.analysis.kits import check_import
+
+    checks = check_import(a.model, a.result, kits=a.kits, rel_tol=a.tolerance)
+    width = max(len(c.name) for c in checks)
+    for c in checks:
+        verdict = "pass" if c.passed else "FAIL"
+        what = "missing from the result" if c.missing else (
+            f"max deviation {c.max_deviation:.6g}, {c.outliers} of {c.samples} samples outside the band")
+        print(f"{verdict}  {c.name:{width}s}  {what}")
+    failed = [c.name for c in checks if not c.passed]
+    print(f"{a.model}: {'FAILED: ' + ', '.join(failed) if failed else 'all signals within the band'} "
+          f"({a.tolerance:g} of each signal's range)")
+    if a.plot:
+        _plot_check(a, checks)
+    return 1 if failed else 0
+
+
+def _plot_check(a, checks):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from camless_fmu.analysis.kits import kit_dir, read_csv
+
+    ref = read_csv(kit_dir(a.kits, a.model) / f"{a.model}_ref.csv")
+    res = read_csv(a.result)
+    t = ref.dtype.names[0]
+    fig, axes = plt.subplots(len(checks), 1, figsize=(8, 2.2 * len(checks)), sharex=True, squeeze=False)
+    for ax, c in zip(axes[:, 0], checks):
+        y = ref[c.name]
+        w = a.tolerance * (np.ptp(y) or abs(y[0]) or 1.0)
+        ax.fill_between(ref[t], y - w, y + w, color="0.85", label="band")
+        ax.plot(ref[t], y, "k-", lw=1, label="reference")
+        if not c.missing:
+            ax.plot(res[res.dtype.names[0]], res[c.name], "r--", lw=1, label="result")
+        ax.set_ylabel(c.name)
+        ax.set_title(f"{c.name}: {'pass' if c.passed else 'FAIL'}", fontsize=9)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(a.plot, dpi=110)
+    print(f"plot       {a.plot}")
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="camless-fmu", description="FMI co-simulation of a piezo-hydraulic camless valve actuator")
     p.add_argument("-v", "--verbose", action="store_true", help="log FMU messages and master decisions")
@@ -265,6 +321,18 @@ def build_parser():
     rp.add_argument("--out", default="docs/results")
     rp.add_argument("--fmus", default="fmus")
     rp.set_defaults(func=cmd_report)
+    kt = sub.add_parser("kit", help="import test kits per FMU in the FMI cross-check layout")
+    kt.add_argument("names", nargs="*", help="FMUs (default: all)")
+    kt.add_argument("--dest", default="kits")
+    kt.add_argument("--fmus", default="fmus")
+    kt.set_defaults(func=cmd_kit)
+    ci = sub.add_parser("check-import", help="compare a result exported from any tool with a kit's reference")
+    ci.add_argument("model")
+    ci.add_argument("result", help="CSV, time first, a column per output (cross-check convention)")
+    ci.add_argument("--kits", default="kits")
+    ci.add_argument("--tolerance", type=float, default=1e-3, help="band half-width, share of each signal's range")
+    ci.add_argument("--plot", help="write a PNG of reference, band and result")
+    ci.set_defaults(func=cmd_check_import)
     return p
 
 
