@@ -267,7 +267,8 @@ def replay_fmu_container(model: str, kits="kits") -> np.ndarray:
     import tempfile
 
     from fmpy import simulate_fmu
-    from fmu_manipulation_toolbox.assembly import Assembly
+
+    from camless_fmu.cosim.hosts import make_container
 
     folder, stop, step, inputs = _kit_files(kits, model)
     with tempfile.TemporaryDirectory(prefix="camless_kit_") as tmp:
@@ -277,17 +278,7 @@ def replay_fmu_container(model: str, kits="kits") -> np.ndarray:
         if inputs is not None:
             rows += [f"INPUT;;in_{n};fmu.fmu;{n}" for n in inputs.dtype.names[1:]]
         rows += [f"OUTPUT;fmu.fmu;{o};;out_{o}" for o in KITS[model].outputs]
-        (tmp / "kit.csv").write_text("\n".join(rows) + "\n")
-        import logging
-
-        tool_log = logging.getLogger("fmu_manipulation_toolbox")
-        level = tool_log.level
-        tool_log.setLevel(logging.CRITICAL)
-        try:
-            Assembly("kit.csv", fmu_directory=tmp, default_step_size=step, default_auto_input=False,
-                     default_auto_output=False).make_fmu()
-        finally:
-            tool_log.setLevel(level)
+        make_container(rows, tmp, "kit", step)
         sig = None
         if inputs is not None:
             sig = np.zeros(len(inputs), dtype=[("time", float)] + [(f"in_{n}", float) for n in inputs.dtype.names[1:]])

@@ -27,7 +27,7 @@ import numpy as np
 from camless_fmu.cosim.master import MasterError, Result
 from camless_fmu.cosim.system import System, fmu_ports
 
-__all__ = ["run_libcosim", "build_fmu_container", "run_fmu_container"]
+__all__ = ["run_libcosim", "build_fmu_container", "make_container", "run_fmu_container"]
 
 
 def run_libcosim(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
@@ -98,10 +98,10 @@ def _container_name(name: str) -> str:
 def build_fmu_container(system: System, out, step: float = 20e-6, record=(), sequential: bool = False) -> Path:
     """The system as one FMU of Renault's FMU Container; ``record`` names (``comp.var``) become its
     outputs ``comp__var``. Parameter values of the system are set as start values of the embedded FMUs."""
-    try:
-        from fmu_manipulation_toolbox.assembly import Assembly
-    except ImportError as e:
-        raise MasterError(f"the FMU Container is not installed ({e}); pip install fmu-manipulation-toolbox") from None
+    import importlib.util
+
+    if importlib.util.find_spec("fmu_manipulation_toolbox") is None:
+        raise MasterError("the FMU Container is not installed; pip install fmu-manipulation-toolbox")
     out = Path(out)
     files = {}
     with tempfile.TemporaryDirectory(prefix="camless_container_") as tmp:
@@ -118,24 +118,32 @@ def build_fmu_container(system: System, out, step: float = 20e-6, record=(), seq
             rows.append(f"OUTPUT;{files[comp]};{var};;{_container_name(name)}")
         for c in system.components:
             rows += [f"START;{files[c.name]};{k};{v};" for k, v in c.parameters.items()]
-        (tmp / "system.csv").write_text("\n".join(rows) + "\n")
-        import logging
-
-        tool_log = logging.getLogger("fmu_manipulation_toolbox")
-        level = tool_log.level
-        tool_log.setLevel(logging.CRITICAL)      # its warnings name every unconnected diagnostic output
-        try:
-            asm = Assembly("system.csv", fmu_directory=tmp, default_step_size=step, default_auto_input=False,
-                           default_auto_output=False, default_sequential=sequential)
-            asm.make_fmu()
-        finally:
-            tool_log.setLevel(level)
-        built = tmp / "system.fmu"
-        if not built.exists():
-            raise MasterError(f"the FMU Container did not build {built.name}")
+        built = make_container(rows, tmp, "system", step, sequential)
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(built, out)
     return out
+
+
+def make_container(rows, folder: Path, name: str, step: float, sequential: bool = False) -> Path:
+    """Build ``folder/name.fmu`` with the FMU Container from the CSV ``rows`` (links, inputs,
+    outputs, start values) over the FMUs in ``folder``; only explicit inputs and outputs."""
+    import logging
+
+    from fmu_manipulation_toolbox.assembly import Assembly
+
+    (folder / f"{name}.csv").write_text("\n".join(rows) + "\n")
+    tool_log = logging.getLogger("fmu_manipulation_toolbox")
+    level = tool_log.level
+    tool_log.setLevel(logging.CRITICAL)      # its warnings name every unconnected diagnostic output
+    try:
+        Assembly(f"{name}.csv", fmu_directory=folder, default_step_size=step, default_auto_input=False,
+                 default_auto_output=False, default_sequential=sequential).make_fmu()
+    finally:
+        tool_log.setLevel(level)
+    built = folder / f"{name}.fmu"
+    if not built.exists():
+        raise MasterError(f"the FMU Container did not build {built.name}")
+    return built
 
 
 def run_fmu_container(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
