@@ -29,11 +29,18 @@ def _value(text: str):
 
 
 def cmd_build(a):
+    if a.fmi == 3:
+        from camless_fmu.fmi.build import build_fmus
+
+        for path in build_fmus(a.dest or "fmus/fmi3", fmi=3):
+            print(path)
+        return 0
     from camless_fmu.cosim.runner import ensure_fmus
 
-    built = ensure_fmus(a.dest, rebuild=True)
+    dest = a.dest or "fmus"
+    built = ensure_fmus(dest, rebuild=True)
     for n in built:
-        print(Path(a.dest) / f"{n}.fmu")
+        print(Path(dest) / f"{n}.fmu")
     return 0
 
 
@@ -267,7 +274,8 @@ def build_parser():
     p.add_argument("-v", "--verbose", action="store_true", help="log FMU messages and master decisions")
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build the FMUs (every component FMU of the project)")
-    b.add_argument("--dest", default="fmus")
+    b.add_argument("--dest", help="folder (default: fmus, or fmus/fmi3 with --fmi 3)")
+    b.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="FMI version (3: pythonfmu3)")
     b.set_defaults(func=cmd_build)
     bc = sub.add_parser("build-container", help="the whole actuator as one FMU (fmpy's container FMU)")
     bc.add_argument("-o", "--output", default="fmus/CamlessActuator.fmu")

@@ -16,7 +16,22 @@ from pathlib import Path
 from camless_fmu.cosim.result import STATUS, CoSimulationError, MasterError
 from camless_fmu.cosim.units import variable_unit as unit
 
-__all__ = ["SlaveBase", "FmuSlave"]
+__all__ = ["SlaveBase", "FmuSlave", "FmuSlave3"]
+
+
+def _fmi_version(path) -> str | None:
+    """The fmiVersion of an FMU's model description (None when it cannot be read: the
+    constructor then reports what is wrong)."""
+    import re
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            head = z.read("modelDescription.xml")[:2000].decode(errors="replace")
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+    m = re.search(r'fmiVersion\s*=\s*"([^"]+)"', head)
+    return m.group(1) if m else None
 
 log = logging.getLogger("camless_fmu.cosim.slaves")
 
@@ -35,7 +50,13 @@ class SlaveBase:
 
 
 class FmuSlave(SlaveBase):
-    """An FMI 2.0 co-simulation FMU loaded and validated by fmpy."""
+    """An FMI 2.0 co-simulation FMU loaded and validated by fmpy (an FMI 3.0 one gives an
+    :class:`FmuSlave3`)."""
+
+    def __new__(cls, name: str, fmu_path, unzip_dir=None):
+        if cls is FmuSlave and _fmi_version(fmu_path) == "3.0":
+            return super().__new__(FmuSlave3)
+        return super().__new__(cls)
 
     def __init__(self, name: str, fmu_path, unzip_dir=None):
         from fmpy import extract, read_model_description
@@ -207,3 +228,106 @@ class FmuSlave(SlaveBase):
 
 
 # -- the master -----------------------------------------------------------------------------------
+
+
+class FmuSlave3(FmuSlave):
+    """An FMI 3.0 co-simulation FMU on fmpy's ``FMU3Slave`` (fmpy's calls, not raw ctypes:
+    FMI 3.0 is the second interface here, FMI 2.0 the fast one)."""
+
+    _REAL = "Float64"
+
+    def instantiate(self, start_time, stop_time, callbacks=None):
+        from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+
+        def log_message(env, status, category, message):
+            self._messages.append((status, message.decode(errors="replace") if message else ""))
+            log.debug("%s: %s", self.name, self._messages[-1][1])
+
+        self._log_cb = fmi3LogMessageCallback(log_message)
+        self.fmu = FMU3Slave(guid=self.md.instantiationToken, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        try:
+            self.fmu.instantiate(loggingOn=True, logMessage=self._log_cb)
+        except Exception as e:  # noqa: BLE001
+            raise CoSimulationError(f"{self.name}: fmi3InstantiateCoSimulation of {self.path.name} failed ({e}); "
+                                    f"FMU messages: {self._fmt_messages()}", component=self.name,
+                                    time=start_time, messages=self.messages()) from None
+        self.instantiated = True
+        self._times = (start_time, stop_time)
+
+    def set_parameters(self, values):
+        for k, v in values.items():
+            var = self.vars.get(k)
+            if var is None:
+                raise MasterError(f"{self.name}: no variable {k!r} in {self.path.name}")
+            vr = [var.valueReference]
+            if var.type == "Float64":
+                self.fmu.setFloat64(vr, [float(v)])
+            elif var.type == "Int32":
+                self.fmu.setInt32(vr, [int(v)])
+            elif var.type == "Boolean":
+                self.fmu.setBoolean(vr, [bool(v)])
+            else:
+                raise MasterError(f"{self.name}: parameter {k} of type {var.type} is not supported")
+
+    def enter_init(self):
+        self.fmu.enterInitializationMode(startTime=self._times[0], stopTime=self._times[1])
+
+    def bind(self, inputs, outputs):
+        for n in list(inputs) + list(outputs):
+            if self.types[n] != "Float64":
+                raise MasterError(f"{self.name}.{n} is of type {self.types[n]}; connections carry Float64 only")
+        self._bin = [self.vars[n].valueReference for n in inputs]
+        self._bout = [self.vars[n].valueReference for n in outputs]
+
+    def _call(self, what, fn, *args):
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return fn(*args)
+        except FMICallException as e:
+            s = self._status(int(e.status))
+            raise CoSimulationError(f"{self.name}: {what} returned {STATUS[s]}; FMU messages: "
+                                    f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
+                                    messages=self.messages()) from None
+
+    def set_inputs(self, values):
+        if self._bin:
+            self._call("fmi3SetFloat64", self.fmu.setFloat64, self._bin, list(values))
+        return 0
+
+    def get_outputs(self):
+        return self._call("fmi3GetFloat64", self.fmu.getFloat64, self._bout) if self._bout else []
+
+    def get_output_values(self, names):
+        return [float(self.fmu.getFloat64([self.vars[n].valueReference])[0]) if self.types[n] == "Float64"
+                else float(self.fmu.getInt32([self.vars[n].valueReference])[0]) for n in names]
+
+    def do_step(self, t, h):
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            self.fmu.doStep(t, h)
+        except FMICallException as e:
+            return self._status(int(e.status))
+        return 0
+
+    def get_state(self):
+        return self.fmu.getFMUState()
+
+    def set_state(self, s):
+        self.fmu.setFMUState(s)
+
+    def serialize_state(self) -> bytes:
+        st = self.fmu.getFMUState()
+        try:
+            return bytes(self.fmu.serializeFMUState(st))
+        finally:
+            self.fmu.freeFMUState(st)
+
+    def restore_state(self, blob: bytes):
+        st = self.fmu.deserializeFMUState(bytes(blob))
+        try:
+            self.fmu.setFMUState(st)
+        finally:
+            self.fmu.freeFMUState(st)

@@ -16,7 +16,7 @@ import ast
 import tempfile
 from pathlib import Path
 
-from camless_fmu.fmi.registry import SPECS
+from camless_fmu.fmi.registry import SPEC_MODULES, SPECS
 
 __all__ = ["build_fmus", "runtime_files", "PACKAGE_DIR", "SCRIPTS_DIR", "DEFAULT_FMU_DIR"]
 
@@ -48,12 +48,44 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
-def runtime_files(model_name: str) -> dict[str, Path]:
+#: the FMI 3.0 script of every FMU, made at build time from the spec module (the FMI 2.0 scripts
+#: are files in ``fmi/scripts`` that pythonfmu copies into the archive)
+SCRIPT3 = '''"""FMU entry point for pythonfmu3: {model} (see {module}.{spec})."""
+
+import _camless_path
+
+_camless_path.extend(__file__)  # before the first import of camless_fmu: see _camless_path
+
+from camless_fmu.fmi.slave_core import hold_script_namespace
+from camless_fmu.fmi.slave3 import CamlessSlave3 as Fmi3Slave
+from {module} import {spec}
+
+
+hold_script_namespace(globals())  # balances the reference findClass releases on each instantiation
+
+
+class {model}(Fmi3Slave):
+    spec = {spec}
+'''
+
+
+def script3(model_name: str) -> str:
+    module, spec = SPEC_MODULES[model_name]
+    return SCRIPT3.format(model=model_name, module=module, spec=spec)
+
+
+def runtime_files(model_name: str, fmi: int = 2) -> dict[str, Path]:
     """Archive name under ``resources/`` -> source file, for what the FMU's script imports."""
+    if fmi == 3:
+        todo, seen = [SPEC_MODULES[model_name][0], "camless_fmu.fmi.slave3", "camless_fmu.fmi.slave_core"], set()
+        return _closure(todo, seen)
     script = SCRIPTS_DIR / f"{model_name}.py"
     if not script.exists():
         raise ValueError(f"no FMU script for {model_name!r} in {SCRIPTS_DIR}")
-    todo, seen = list(_imports(script)), set()
+    return _closure(list(_imports(script)), set(), script)
+
+
+def _closure(todo, seen, script=None) -> dict[str, Path]:
     while todo:
         mod = todo.pop()
         parts = mod.split(".")
@@ -64,7 +96,7 @@ def runtime_files(model_name: str) -> dict[str, Path]:
             seen.add(name)
             f = _module_file(name)
             if not f.exists():
-                raise ValueError(f"{script.name} imports {name}, which has no source file")
+                raise ValueError(f"{script.name if script else 'the FMU'} imports {name}, which has no source file")
             todo.extend(_imports(f))
     files = {}
     for name in sorted(seen):
@@ -90,8 +122,11 @@ def _correct_linux_binary(fmu: Path, name: str) -> None:
     tmp.replace(fmu)
 
 
-def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = True) -> list[Path]:
-    """Build the FMUs named (default: all) into ``dest``; returns the .fmu paths."""
+def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = True, fmi: int = 2) -> list[Path]:
+    """Build the FMUs named (default: all) into ``dest``; returns the .fmu paths. ``fmi = 3``
+    builds FMI 3.0 FMUs with pythonfmu3 (the same specs, the same physics)."""
+    if fmi == 3:
+        return _build_fmi3(Path(dest), names)
     from pythonfmu import FmuBuilder
 
     dest = Path(dest)
@@ -111,5 +146,29 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
             fmu = FmuBuilder.build_FMU(SCRIPTS_DIR / f"{name}.py", dest=dest,
                                        project_files=[pkg, SCRIPTS_DIR / "_camless_path.py"])
             _correct_linux_binary(Path(fmu), name)
+            out.append(Path(fmu))
+    return out
+
+
+def _build_fmi3(dest: Path, names) -> list[Path]:
+    from pythonfmu3 import FmuBuilder
+
+    dest.mkdir(parents=True, exist_ok=True)
+    names = list(SPECS) if names is None else list(names)
+    unknown = sorted(set(names) - set(SPECS))
+    if unknown:
+        raise ValueError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(SPECS)}")
+    out = []
+    for name in names:
+        with tempfile.TemporaryDirectory(prefix="camless_build3_") as tmp:
+            tmp = Path(tmp)
+            for arc, src in runtime_files(name, fmi=3).items():
+                target = tmp / arc
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_bytes(src.read_bytes())
+            script = tmp / f"{name}.py"
+            script.write_text(script3(name))
+            fmu = FmuBuilder.build_FMU(script, dest=dest,
+                                       project_files=[tmp / "camless_fmu", SCRIPTS_DIR / "_camless_path.py"])
             out.append(Path(fmu))
     return out

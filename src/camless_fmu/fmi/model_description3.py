@@ -1,0 +1,96 @@
+"""The FMI 3.0 model description of an :class:`~camless_fmu.fmi.spec.FmuSpec`.
+
+The same variables, units, ranges, descriptions, default experiment and dependencies as the
+FMI 2.0 description (:mod:`camless_fmu.fmi.model_description`), in FMI 3.0 form: typed variable
+elements (``Float64``, ``Int32``, ``Boolean``) with the unit on the element, the independent
+variable ``time`` (value reference after the spec's variables), and ``ModelStructure`` entries
+by value reference.
+"""
+
+from __future__ import annotations
+
+import datetime
+import uuid
+from xml.etree.ElementTree import Element, SubElement
+
+from camless_fmu import __version__
+from camless_fmu.fmi.model_description import fmt
+from camless_fmu.fmi.spec import UNIT_EXPONENTS, UNIT_FACTOR, FmuSpec
+
+__all__ = ["model_description3", "time_value_reference"]
+
+_TAG = {"real": "Float64", "int": "Int32", "bool": "Boolean"}
+
+
+def time_value_reference(spec: FmuSpec) -> int:
+    return len(spec.variables())
+
+
+def model_description3(spec: FmuSpec, log_categories: dict, author: str = "camless-fmu",
+                       license: str = "MIT") -> Element:
+    """The FMI 3.0 ``modelDescription.xml`` of ``spec`` as an element tree."""
+    variables = spec.variables()
+    out_vrs = [i for i, v in enumerate(variables) if v["causality"] == "output"]
+    token = uuid.uuid5(uuid.NAMESPACE_URL, f"camless-fmu/{spec.model_name}/{__version__}/fmi3")
+    t = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    root = Element("fmiModelDescription", dict(
+        fmiVersion="3.0", modelName=spec.model_name, instantiationToken="{%s}" % token,
+        description=spec.description, author=author, version=__version__, license=license,
+        generationTool=f"camless-fmu {__version__} on pythonfmu3", generationDateAndTime=t,
+        variableNamingConvention="structured"))
+    SubElement(root, "CoSimulation", dict(
+        modelIdentifier=spec.model_name, needsExecutionTool="true",
+        canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
+        canSerializeFMUState="true", providesDirectionalDerivatives="false",
+        canHandleVariableCommunicationStepSize="true", hasEventMode="false"))
+    units = sorted({v["unit"] for v in variables if v["unit"]} | {"s"})
+    ud = SubElement(root, "UnitDefinitions")
+    for u in units:
+        if u not in UNIT_EXPONENTS:
+            raise ValueError(f"{spec.model_name}: unit {u!r} has no SI definition in UNIT_EXPONENTS")
+        ue = SubElement(ud, "Unit", dict(name=u))
+        base = {k: str(e) for k, e in UNIT_EXPONENTS[u].items()}
+        if u in UNIT_FACTOR:
+            base["factor"] = fmt(UNIT_FACTOR[u])
+        SubElement(ue, "BaseUnit", base)
+    cats = SubElement(root, "LogCategories")
+    for name, desc in log_categories.items():
+        SubElement(cats, "Category", dict(name=name, description=desc))
+    SubElement(root, "DefaultExperiment", dict(startTime="0.0", stopTime=fmt(spec.stop_time),
+                                                stepSize=fmt(spec.step_size)))
+    mv = SubElement(root, "ModelVariables")
+    SubElement(mv, "Float64", dict(name="time", valueReference=str(time_value_reference(spec)),
+                                   causality="independent", variability="continuous", unit="s",
+                                   description="simulation time"))
+    for vr, v in enumerate(variables):
+        attrs = dict(name=v["name"], valueReference=str(vr), description=v["description"],
+                     causality=v["causality"])
+        discrete = v["kind"] != "real"
+        if v["causality"] == "parameter":
+            attrs.update(variability="fixed", initial="exact")
+        else:
+            attrs["variability"] = "discrete" if discrete else "continuous"
+            if v["causality"] == "output":
+                attrs["initial"] = "calculated"
+        if v["kind"] == "real" and v["unit"]:
+            attrs["unit"] = v["unit"]
+        if v["kind"] in ("real", "int"):
+            for key in ("min", "max"):
+                if v[key] is not None:
+                    attrs[key] = fmt(v[key] if v["kind"] == "real" else int(v[key]))
+        if v["start"] is not None:
+            start = v["start"]
+            attrs["start"] = ("true" if start else "false") if v["kind"] == "bool" else (
+                str(int(start)) if v["kind"] == "int" else fmt(float(start)))
+        SubElement(mv, _TAG[v["kind"]], attrs)
+    ms = SubElement(root, "ModelStructure")
+    for vr in out_vrs:
+        SubElement(ms, "Output", dict(valueReference=str(vr), dependencies=""))
+    index = {v["name"]: i for i, v in enumerate(variables)}
+    for vr in out_vrs:
+        deps = variables[vr].get("init_depends", ())
+        attrs = dict(valueReference=str(vr), dependencies=" ".join(str(index[d]) for d in deps))
+        if deps:
+            attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
+        SubElement(ms, "InitialUnknown", attrs)
+    return root

@@ -1,0 +1,269 @@
+"""The slave of an :class:`~camless_fmu.fmi.spec.FmuSpec`, written once for FMI 2.0 and 3.0.
+
+* value access through one flat list indexed by value reference (pythonfmu's per-variable
+  getter and setter closures cost more than the step itself);
+* the complete internal state for get/set FMU state (the core's state, not only the registered
+  variables), serialisable;
+* no Python exception ever reaches pythonfmu during a step: pythonfmu turns an exception into a
+  fatal status and destroys the Python instance. A bad parameter, a NaN or infinite input, a
+  step off the controller's grid or a failing core is logged as an error naming the variable and
+  value, and the step returns "discard" (``False``); the instance then refuses further steps
+  until Reset.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from xml.etree import ElementTree
+
+from camless_fmu import __version__
+from camless_fmu.fmi.spec import FmuSpec
+from camless_fmu.physics.params import ParameterError
+
+__all__ = ["SpecSlaveCore", "hold_script_namespace"]
+
+
+def hold_script_namespace(namespace: dict) -> None:
+    """Take one reference to an FMU script's module namespace; call it at the script's top level.
+
+    pythonfmu 0.7's ``findClass()`` executes the script's source again in the module namespace on
+    every ``fmi2Instantiate`` and then calls ``Py_DECREF`` on ``PyModule_GetDict()``'s borrowed
+    reference. A script with no functions of its own holds few references to its namespace, so
+    the second instance in a process frees it and crashes. One reference taken per execution of
+    the script balances the release.
+    """
+    import ctypes
+
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
+
+
+class SpecSlaveCore:
+    """The FMI-version-independent part of a slave driven by the class attribute ``spec``.
+
+    A subclass adds the pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) base class, the value
+    access under that version's names, the model description and ``_log_error``.
+    """
+
+    spec: FmuSpec = None
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        spec = type(self).spec
+        self.modelName = spec.model_name
+        self.description = spec.description
+        self._vars = spec.variables()
+        # outputs have no start value in the model description; before the first
+        # initialization they read 0
+        self._vals = [0.0 if v["start"] is None else v["start"] for v in self._vars]
+        self._kind = [v["kind"] for v in self._vars]
+        self._param_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "parameter"]
+        self._in_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "input"]
+        self._out_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "output"]
+        self._param_set = frozenset(self._param_vrs)
+        self._real_set = frozenset(i for i, k in enumerate(self._kind) if k == "real")
+        self._int_set = frozenset(i for i, k in enumerate(self._kind) if k == "int")
+        self._bool_set = frozenset(i for i, k in enumerate(self._kind) if k == "bool")
+        self._core = None
+        self._phase = "instantiated"
+        self._time = 0.0
+        self._start_time = 0.0
+        self._failed = None        # message of the error that stopped the instance
+        self._init_failed = None   # why the last initialization could not build the model
+        self._init_dirty = True
+        self.vars.clear()
+        self._check_model_description(kwargs.get("resources"))
+
+    def _check_model_description(self, resources):
+        """Refuse to run when the code loaded in this process does not match the FMU's variables.
+
+        All pythonfmu FMUs of a process share one interpreter: a ``camless_fmu`` imported earlier
+        (another FMU, the host's own copy) is the one every FMU uses. If it is not the version the
+        FMU was built with, value references would silently point at other variables.
+        """
+        if not resources:
+            return
+        md = Path(resources).parent / "modelDescription.xml"
+        if not md.exists():
+            return
+        try:
+            root = ElementTree.parse(md).getroot()
+            mv = root.find("ModelVariables")
+            names = [(int(v.get("valueReference")), v.get("name")) for v in mv
+                     if v.get("causality") != "independent"]
+        except Exception as e:  # noqa: BLE001
+            self._error(f"cannot read {md}: {e}")
+            return
+        mine = list(enumerate(v["name"] for v in self._vars))
+        if sorted(names) != mine:
+            self._error(f"{type(self).spec.model_name}: the camless_fmu code loaded in this process "
+                        f"({__version__}) does not match the variables of this FMU's modelDescription.xml; "
+                        "rebuild the FMU or load it in a process without another camless_fmu")
+
+    # -- logging -----------------------------------------------------------------------------
+    def _error(self, msg: str) -> bool:
+        self._failed = msg
+        self._log_error(msg)
+        return False
+
+    # -- value access ------------------------------------------------------------------------
+    def _get_floats(self, vrs):
+        if self._phase == "init" and self._init_dirty:
+            self._initialize_core()
+        v = self._vals
+        try:
+            return [float(v[i]) for i in vrs]
+        except (IndexError, TypeError, ValueError):
+            return self._bad_get(vrs, float("nan"))
+
+    def _get_ints(self, vrs):
+        if self._phase == "init" and self._init_dirty:
+            self._initialize_core()
+        v = self._vals
+        try:
+            return [int(v[i]) for i in vrs]
+        except (IndexError, TypeError, ValueError):
+            return self._bad_get(vrs, 0)
+
+    def _get_bools(self, vrs):
+        v = self._vals
+        try:
+            return [bool(v[i]) for i in vrs]
+        except (IndexError, TypeError):
+            return self._bad_get(vrs, False)
+
+    def _bad_get(self, vrs, fill):
+        # an exception here would be fmi2Fatal and destroy the instance: log and fill instead
+        n = len(self._vals)
+        bad = [vr for vr in vrs if not 0 <= vr < n]
+        self._log_error(f"{self.modelName}: value reference(s) {bad or list(vrs)} are not readable")
+        return [fill if not 0 <= vr < n else self._vals[vr] for vr in vrs]
+
+    def get_string(self, vrs):
+        raise TypeError(f"{self.modelName} has no String variables (value references {list(vrs)})")
+
+    def _set(self, vrs, values, allowed, cast):
+        v = self._vals
+        for vr, x in zip(vrs, values):
+            if vr not in allowed:
+                self._log_error(f"value reference {vr} is not a variable of this type")
+                self._failed = self._failed or f"set of value reference {vr} of the wrong type"
+                continue
+            if vr in self._param_set and self._phase == "step":
+                name = self._vars[vr]["name"]
+                self._error(f"parameter {name} cannot be changed after initialization "
+                            f"(set to {x!r} at t={self._time:g} s)")
+                continue
+            v[vr] = cast(x)
+        self._init_dirty = True
+
+    # -- life cycle --------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = self._time = float(start_time)
+
+    def enter_initialization_mode(self, *args):
+        self._phase = "init"
+        self._init_dirty = True
+
+    def exit_initialization_mode(self):
+        self._initialize_core()
+        self._phase = "step"
+
+    def _records(self):
+        spec = type(self).spec
+        records = {}
+        for prefix, rec in spec.params:
+            kw = {}
+            for vr in self._param_vrs:
+                var = self._vars[vr]
+                if var["prefix"] == prefix:
+                    kw[var["field"]] = self._vals[vr]
+            try:
+                records[prefix] = rec(**kw)
+            except ParameterError as e:
+                # name the FMU variable, not the Python record
+                raise ParameterError(str(e).replace(f"{rec.__name__}.", f"parameter {prefix}")
+                                     .replace(f"{rec.__name__}:", f"parameters{' of ' + prefix[:-1] if prefix else ''}:")) from None
+        return records
+
+    def _initialize_core(self):
+        self._init_dirty = False
+        spec = type(self).spec
+        try:
+            records = self._records()
+            self._core = spec.create(records)
+            inputs = [self._vals[i] for i in self._in_vrs]
+            bad = [(self._vars[i]["name"], x) for i, x in zip(self._in_vrs, inputs) if not math.isfinite(x)]
+            if bad:
+                raise ParameterError(", ".join(f"input {n} = {x!r} at initialization" for n, x in bad))
+            spec.initialize(self._core, inputs, self._start_time)
+            self._write_outputs(spec.read(self._core))
+            self._init_failed = None
+        except Exception as e:  # noqa: BLE001 - reported through the FMI logger
+            self._core = None
+            msg = f"{self.modelName} '{self.instance_name}': {e}"
+            if msg != self._init_failed:
+                self._log_error(msg)
+            self._init_failed = msg
+
+    def _write_outputs(self, y):
+        v = self._vals
+        for vr, x in zip(self._out_vrs, y):
+            v[vr] = x
+
+    def do_step(self, current_time, step_size):
+        if self._failed is None and self._init_failed is not None:
+            self._failed = self._init_failed
+        if self._failed is not None:
+            self._log_error(f"{self.modelName} '{self.instance_name}' refuses to step at t={current_time:g} s "
+                            f"after an error ({self._failed}); call Reset")
+            return False
+        if self._core is None:
+            return self._error("doStep called before initialization")
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            return self._error(f"communication step {step_size!r} s must be positive and finite")
+        if abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)) + 1e-15:
+            return self._error(f"doStep at t={current_time!r} s but the FMU is at t={self._time!r} s "
+                               "(use fmi2SetFMUstate to go back)")
+        v = self._vals
+        u = [v[i] for i in self._in_vrs]
+        spec = type(self).spec
+        if not math.isfinite(sum(u)):
+            bad = ", ".join(f"{self._vars[i]['name']} = {v[i]!r}" for i in self._in_vrs
+                            if not math.isfinite(v[i]))
+            return self._error(f"non-finite input at t={current_time:g} s: {bad}")
+        try:
+            if spec.check_step is not None:
+                spec.check_step(self._core, current_time, step_size)
+            y = spec.step(self._core, u, current_time, step_size)
+        except Exception as e:  # noqa: BLE001 - reported through the FMI logger
+            return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
+        if not math.isfinite(sum(y)):
+            bad = ", ".join(f"{p.name} = {x!r}" for p, x in zip(spec.outputs, y) if not math.isfinite(x))
+            return self._error(f"non-finite output after the step at t={current_time:g} s: {bad}")
+        self._write_outputs(y)
+        self._time = current_time + step_size
+        return True
+
+    def terminate(self):
+        self._phase = "terminated"
+
+    # -- state -------------------------------------------------------------------------------
+    def _get_fmu_state(self):
+        core = self._core.get_state() if self._core is not None else None
+        return copy.deepcopy(dict(vals=self._vals, core=core, time=self._time, phase=self._phase,
+                                  start=self._start_time, failed=self._failed, init_failed=self._init_failed))
+
+    def _set_fmu_state(self, state):
+        state = copy.deepcopy(state)
+        self._vals = list(state["vals"])
+        self._time, self._phase = float(state["time"]), state["phase"]
+        self._start_time, self._failed = float(state["start"]), state["failed"]
+        self._init_failed = state["init_failed"]
+        if state["core"] is not None:
+            spec = type(self).spec
+            self._core = spec.create(self._records())
+            self._core.set_state(state["core"])
+        else:
+            self._core = None
