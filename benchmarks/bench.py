@@ -12,7 +12,14 @@ table holds on a noisy machine. Cases:
 * ``bare-fmi``: the same FMUs stepped by the tightest loop of raw fmi2SetReal/fmi2DoStep/
   fmi2GetReal calls on preallocated arrays, no master logic (what the FMUs themselves cost);
 * ``fmpy-ssp``: fmpy.ssp.simulate_ssp on the exported .ssp (Jacobi);
-* ``libcosim``: OSP libcosim (libcosimpy) on the same FMUs (fixed-step, Jacobi-like).
+* ``libcosim``: OSP libcosim (libcosimpy) on the same FMUs (fixed-step, Jacobi-like);
+* ``floor``: the loop of ``bare-fmi`` over five trivial pythonfmu FMUs with exactly the same
+  ports (a flat list of values, a ``do_step`` that does nothing): the cost of the pythonfmu
+  boundary itself. The last column reports every case against it, the figure of merit of the
+  FMUs' own work (``bare-fmi / floor``).
+
+``--per-fmu`` adds, for each FMU alone in the same loop (its connected inputs held at their
+start values), its cost against its trivial twin.
 """
 
 from __future__ import annotations
@@ -27,7 +34,56 @@ import tempfile
 import time
 from pathlib import Path
 
-CASES = ["master-gs", "master-jacobi", "monolithic", "bare-fmi", "fmpy-ssp", "libcosim"]
+CASES = ["master-gs", "master-jacobi", "monolithic", "bare-fmi", "floor", "fmpy-ssp", "libcosim"]
+
+TRIVIAL = '''from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class {model}(Fmi2Slave):
+    """Trivial twin of {model}: the same ports, values in a flat list, a step that does nothing."""
+
+    PORTS = {ports!r}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._v = [0.0] * len(self.PORTS)
+        for i, (name, causality) in enumerate(self.PORTS):
+            self.register_variable(Real(name, causality=getattr(Fmi2Causality, causality),
+                                        getter=lambda i=i: self._v[i], setter=lambda x, i=i: None))
+
+    def get_real(self, vrs):
+        v = self._v
+        return [v[i] for i in vrs]
+
+    def set_real(self, vrs, values):
+        v = self._v
+        for i, x in zip(vrs, values):
+            v[i] = x
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def trivial_fmus(fmu_dir) -> Path:
+    """Build (once, into ``<fmu_dir>/floor``) the trivial twins of the five default FMUs."""
+    from pythonfmu import FmuBuilder
+
+    from camless_fmu.cosim.system import DEFAULT_COMPONENTS
+    from camless_fmu.fmi.registry import SPECS
+
+    dest = Path(fmu_dir) / "floor"
+    dest.mkdir(parents=True, exist_ok=True)
+    for model in DEFAULT_COMPONENTS.values():
+        if (dest / f"{model}.fmu").exists():
+            continue
+        spec = SPECS[model]
+        ports = [(p.name, "input") for p in spec.inputs] + [(p.name, "output") for p in spec.outputs]
+        with tempfile.TemporaryDirectory() as tmp:
+            script = Path(tmp) / f"{model}.py"
+            script.write_text(TRIVIAL.format(model=model, ports=ports))
+            FmuBuilder.build_FMU(script, dest=dest)
+    return dest
 H = 20e-6
 
 
@@ -54,6 +110,14 @@ def _case(name, cycles, fmu_dir):
         return w, n, w
     if name == "bare-fmi":
         return _bare(system, conns, n)
+    if name == "floor":
+        floor = default_system(trivial_fmus(fmu_dir))
+        return _bare(floor, conns, n)
+    if name.startswith("one:") or name.startswith("floor:"):
+        kind, comp = name.split(":")
+        src = default_system(trivial_fmus(fmu_dir) if kind == "floor" else fmu_dir)
+        alone = type(src)(src.name, [c for c in src.components if c.name == comp], [])
+        return _bare(alone, [], n)
     if name == "fmpy-ssp":
         from fmpy.ssp.simulation import simulate_ssp
 
@@ -124,20 +188,7 @@ def _child(name, cycles, fmu_dir):
     os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--cycles", type=float, default=3.0)
-    ap.add_argument("--fmus", default="fmus")
-    ap.add_argument("--json")
-    ap.add_argument("--only")
-    ap.add_argument("--child")
-    a = ap.parse_args()
-    if a.child:
-        return _child(a.child, a.cycles, a.fmus)
-    from camless_fmu.cosim.runner import ensure_fmus
-
-    ensure_fmus(a.fmus)
-    cases = a.only.split(",") if a.only else CASES
+def _run_cases(cases, a):
     rows = []
     for c in cases:
         p = subprocess.run([sys.executable, __file__, "--child", c, "--cycles", str(a.cycles), "--fmus", a.fmus],
@@ -146,23 +197,58 @@ def main():
         if p.returncode != 0 or not line:
             rows.append(dict(case=c, error=(p.stderr.strip().splitlines() or ["failed"])[-1]))
             continue
-        rows.append(json.loads(line[-1]))
-    ref = next((r["loop"] for r in rows if r.get("case") == "master-gs" and r.get("loop")), None)
+        r = json.loads(line[-1])
+        t = r["loop"] if r.get("loop") else r["wall"]
+        r.update(us_per_step=1e6 * t / r["steps"], rtf=r["steps"] * H / t)
+        rows.append(r)
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cycles", type=float, default=3.0)
+    ap.add_argument("--fmus", default="fmus")
+    ap.add_argument("--json")
+    ap.add_argument("--only")
+    ap.add_argument("--per-fmu", action="store_true")
+    ap.add_argument("--child")
+    a = ap.parse_args()
+    if a.child:
+        return _child(a.child, a.cycles, a.fmus)
+    from camless_fmu.cosim.runner import ensure_fmus
+
+    ensure_fmus(a.fmus)
+    trivial_fmus(a.fmus)
+    rows = _run_cases(a.only.split(",") if a.only else CASES, a)
+    by = {r["case"]: r for r in rows if "error" not in r}
+    ref, floor = by.get("master-gs", {}).get("us_per_step"), by.get("floor", {}).get("us_per_step")
     print(f"{a.cycles:g} engine cycles at 8000 rpm, communication step 20 us, one core; 'loop' is the stepping "
           "loop alone, 'total' includes loading and initializing the FMUs")
-    print("| case | total [s] | loop [s] | us/step (loop) | real-time factor (loop) | peak memory [MB] | loop / master-gs |")
-    print("|---|---|---|---|---|---|---|")
+    print("| case | total [s] | loop [s] | us/step (loop) | real-time factor (loop) | peak memory [MB] | "
+          "loop / master-gs | loop / floor |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         if "error" in r:
-            print(f"| {r['case']} | failed: {r['error']} | | | | | |")
+            print(f"| {r['case']} | failed: {r['error']} | | | | | | |")
             continue
-        sim = r["steps"] * H
-        t = r["loop"] if r.get("loop") else r["wall"]
-        r.update(us_per_step=1e6 * t / r["steps"], rtf=sim / t, ratio=(t / ref) if ref else None)
+        r.update(ratio=r["us_per_step"] / ref if ref else None, ratio_floor=r["us_per_step"] / floor if floor else None)
         loop = f"{r['loop']:.2f}" if r.get("loop") else "(total)"
-        ratio = f"{r['ratio']:.2f}" if r["ratio"] else ""
+        f = lambda x: f"{x:.2f}" if x else ""  # noqa: E731
         print(f"| {r['case']} | {r['wall']:.2f} | {loop} | {r['us_per_step']:.1f} | {r['rtf']:.3f} | "
-              f"{r['peak_rss'] / 1e6:.0f} | {ratio} |")
+              f"{r['peak_rss'] / 1e6:.0f} | {f(r['ratio'])} | {f(r['ratio_floor'])} |")
+    if a.per_fmu:
+        from camless_fmu.cosim.system import DEFAULT_COMPONENTS
+
+        print("\n| FMU alone (inputs at their start values) | us/step | trivial twin us/step | ratio |")
+        print("|---|---|---|---|")
+        for comp, model in DEFAULT_COMPONENTS.items():
+            one, tw = _run_cases([f"one:{comp}", f"floor:{comp}"], a)
+            if "error" in one or "error" in tw:
+                print(f"| {model} | failed | | |")
+                continue
+            rows += [one, tw]
+            print(f"| {model} | {one['us_per_step']:.1f} | {tw['us_per_step']:.1f} | "
+                  f"{one['us_per_step'] / tw['us_per_step']:.2f} |")
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=2))
 
