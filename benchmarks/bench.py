@@ -215,7 +215,7 @@ def main():
     a = ap.parse_args()
     if a.child:
         return _child(a.child, a.cycles, a.fmus)
-    from camless_fmu.cosim.runner import ensure_fmus
+    from camless_fmu.fmi.build import ensure_fmus
 
     ensure_fmus(a.fmus)
     trivial_fmus(a.fmus)

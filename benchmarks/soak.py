@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from camless_fmu.cosim.master import FmuSlave, Master
-from camless_fmu.cosim.runner import ensure_fmus
+from camless_fmu.fmi.build import ensure_fmus
 from camless_fmu.cosim.system import default_system
 
 

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from camless_fmu.cosim.runner import ensure_fmus
+from camless_fmu.fmi.build import ensure_fmus
 
 
 @pytest.fixture(scope="session")

@@ -35,7 +35,7 @@ def cmd_build(a):
         for path in build_fmus(a.dest or "fmus/fmi3", fmi=3):
             print(path)
         return 0
-    from camless_fmu.cosim.runner import ensure_fmus
+    from camless_fmu.fmi.build import ensure_fmus
 
     dest = a.dest or "fmus"
     built = ensure_fmus(dest, rebuild=True)
@@ -46,7 +46,7 @@ def cmd_build(a):
 
 def cmd_build_container(a):
     from camless_fmu.cosim.container import build_container
-    from camless_fmu.cosim.runner import ensure_fmus
+    from camless_fmu.fmi.build import ensure_fmus
     from camless_fmu.cosim.system import default_system
 
     ensure_fmus(a.fmus)
@@ -157,7 +157,7 @@ def cmd_list(a):
 
         if a.fmu not in SPECS:
             raise ValueError(f"{a.fmu!r} is neither an FMU file nor a model name ({', '.join(SPECS)})")
-        from camless_fmu.cosim.runner import ensure_fmus
+        from camless_fmu.fmi.build import ensure_fmus
 
         ensure_fmus(a.fmus, [a.fmu])
         path = Path(a.fmus) / f"{a.fmu}.fmu"
@@ -173,7 +173,7 @@ def cmd_list(a):
 
 def cmd_plot(a):
     from camless_fmu.analysis.plots import plot_result
-    from camless_fmu.cosim.runner import read_result
+    from camless_fmu.cosim.result import read_result
     from camless_fmu.cosim.scenario import PLOTS
 
     res, meta = read_result(a.result)

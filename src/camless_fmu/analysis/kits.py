@@ -144,7 +144,7 @@ def _reference(fmu: Path, t, inputs: dict | None, outputs, stop):
 
 def build_kits(dest="kits", fmu_dir="fmus", names=None) -> list[Path]:
     """Build the kits named (default: all) under ``dest``; returns their folders."""
-    from camless_fmu.cosim.runner import ensure_fmus
+    from camless_fmu.fmi.build import ensure_fmus
 
     ensure_fmus(fmu_dir)
     names = list(KITS) if names is None else list(names)

@@ -34,7 +34,7 @@ from camless_fmu.cosim.result import (SCHEMES, STATUS, AlgebraicLoopError, Check
                                       MasterError, Result)
 from camless_fmu.cosim.slaves import FmuSlave, SlaveBase
 from camless_fmu.cosim.ordering import gauss_seidel_order, topological_order
-from camless_fmu.cosim.units import check_units
+from camless_fmu.cosim.units import check_connections
 
 __all__ = ["Master", "FmuSlave", "SlaveBase", "Result", "Checkpoint", "CoSimulationError",
            "AlgebraicLoopError", "MasterError", "STATUS"]
@@ -84,21 +84,8 @@ class Master:
 
     # -- checks and graphs -------------------------------------------------------------------
     def _check_connections(self):
-        fed = {}
-        for src, out, dst, inp in self.connections:
-            for n in (src, dst):
-                if n not in self.by_name:
-                    raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: no component {n!r}")
-            s, d = self.by_name[src], self.by_name[dst]
-            if out not in s.outputs:
-                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {src} has no output {out!r}")
-            if inp not in d.inputs:
-                raise MasterError(f"connection {src}.{out} -> {dst}.{inp}: {dst} has no input {inp!r}")
-            check_units(s.outputs[out], d.inputs[inp], f"connection {src}.{out} -> {dst}.{inp}", MasterError)
-            if (dst, inp) in fed:
-                raise MasterError(f"input {dst}.{inp} is fed twice")
-            fed[(dst, inp)] = (src, out)
-        self.feeds = fed
+        self.feeds = check_connections(self.connections, {s.name: s.outputs for s in self.slaves},
+                                       {s.name: s.inputs for s in self.slaves}, MasterError)
 
     # -- logging -----------------------------------------------------------------------------
     def _make_callbacks(self):

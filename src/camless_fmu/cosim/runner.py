@@ -1,22 +1,26 @@
-"""Run a scenario: FMUs, system, master, result folder with signals, metadata and plots."""
+"""Run a scenario: its system, the master (or another host), the metrics and the result folder.
+
+The FMUs are built by :func:`camless_fmu.fmi.build.ensure_fmus`, the figures computed by
+:mod:`camless_fmu.cosim.metrics`, the folders written by :mod:`camless_fmu.cosim.result`; the
+plots are drawn by the analysis layer.
+"""
 
 from __future__ import annotations
 
 import json
 import logging
-import math
 import platform
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
-from xml.etree import ElementTree
-import zipfile
 
 import numpy as np
 
 from camless_fmu import __version__
-from camless_fmu.fmi.registry import SPECS
 from camless_fmu.cosim.master import CoSimulationError, Master, Result
+from camless_fmu.cosim.metrics import metrics
+from camless_fmu.cosim.result import new_result_folder, read_result, write_result
+from camless_fmu.fmi.build import ensure_fmus
 from camless_fmu.cosim.scenario import DEFAULT_RECORD, Scenario, load_scenario
 from camless_fmu.cosim.system import System, default_system, read_ssp, validate_system
 
@@ -24,42 +28,6 @@ __all__ = ["ensure_fmus", "system_for", "run_scenario", "RunOutput", "metrics", 
            "read_result", "versions", "simulate_system"]
 
 log = logging.getLogger("camless_fmu.cosim.runner")
-
-
-def _fmu_matches_spec(path: Path, spec) -> bool:
-    """True when the FMU has the spec's variables and carries the current package code."""
-    from camless_fmu.fmi.build import SCRIPTS_DIR, runtime_files
-
-    try:
-        with zipfile.ZipFile(path) as z:
-            root = ElementTree.fromstring(z.read("modelDescription.xml"))
-            names = [v.get("name") for v in root.iter("ScalarVariable")]
-            if names != [v["name"] for v in spec.variables()]:
-                return False
-            files = runtime_files(spec.model_name)
-            shipped = {n[len("resources/"):] for n in z.namelist()
-                       if n.startswith("resources/camless_fmu/") and n.endswith(".py")}
-            if shipped != set(files):
-                return False
-            files["_camless_path.py"] = SCRIPTS_DIR / "_camless_path.py"
-            for arc, f in files.items():
-                if z.read("resources/" + arc) != f.read_bytes():
-                    return False
-    except Exception:  # noqa: BLE001 - a missing or broken file is rebuilt
-        return False
-    return True
-
-
-def ensure_fmus(fmu_dir="fmus", names=None, rebuild=False) -> list:
-    """Build the FMUs that are missing or were built from other code; returns those built."""
-    from camless_fmu.fmi.build import build_fmus
-
-    fmu_dir = Path(fmu_dir)
-    todo = [n for n in (names or SPECS) if rebuild or not _fmu_matches_spec(fmu_dir / f"{n}.fmu", SPECS[n])]
-    if todo:
-        log.info("building %s into %s", ", ".join(todo), fmu_dir)
-        build_fmus(fmu_dir, todo)
-    return todo
 
 
 def system_for(sc: Scenario, fmu_dir="fmus") -> System:
@@ -145,45 +113,6 @@ def versions() -> dict:
                 numpy=np.__version__, python=platform.python_version())
 
 
-def metrics(res: Result, lift: float | None = None) -> dict:
-    """Tracking and force figures of a run (SI units)."""
-    s = res.signals
-    out = {}
-    if "hydraulic.x_v" in s and "lift.x_v_ref" in s and len(res.time):
-        e = s["lift.x_v_ref"] - s["hydraulic.x_v"]
-        event = s["lift.x_v_ref"] > 0.0
-        lift = lift or float(np.nanmax(s["lift.x_v_ref"])) or 1.0
-        out["max_position_error"] = float(np.nanmax(np.abs(e[event]))) if event.any() else 0.0
-        out["max_position_error_rel"] = out["max_position_error"] / lift
-        out["max_position_error_any"] = float(np.nanmax(np.abs(e)))
-        out["lift"] = float(np.nanmax(s["hydraulic.x_v"]))
-    if "hydraulic.v_v" in s and "lift.v_v_ref" in s:
-        ev = s["lift.v_v_ref"] - s["hydraulic.v_v"]
-        out["max_velocity_error"] = float(np.nanmax(np.abs(ev)))
-    if "hydraulic.v_seat" in s:
-        out["seating_velocity"] = float(np.nanmax(s["hydraulic.v_seat"]))
-    if "hydraulic.x_v" in s and "lift.x_v_ref" in s and len(res.time):
-        # a valve that is not back on its seat at the end of a run whose reference is, has not
-        # landed: no seating velocity, but the lift it was left at
-        x_end, ref_end = float(s["hydraulic.x_v"][-1]), float(s["lift.x_v_ref"][-1])
-        seated_end = float(s["hydraulic.seated"][-1]) > 0.5 if "hydraulic.seated" in s else x_end <= 0.0
-        out["landed"] = bool(seated_end or ref_end > 0.0)
-        out["residual_lift"] = 0.0 if seated_end else x_end
-        if not out["landed"]:
-            out["seating_velocity"] = None
-    if "controller.V_in" in s:
-        out["V_in_min"], out["V_in_max"] = float(np.nanmin(s["controller.V_in"])), float(np.nanmax(s["controller.V_in"]))
-    if "hydraulic.F_gas" in s:
-        out["F_gas_peak"] = float(np.nanmax(s["hydraulic.F_gas"]))
-    if "servo.F_load" in s:
-        out["F_load_peak"] = float(np.nanmax(np.abs(s["servo.F_load"])))
-    if "servo.F_z" in s:
-        out["F_z_min"], out["F_z_max"] = float(np.nanmin(s["servo.F_z"])), float(np.nanmax(s["servo.F_z"]))
-    if "servo.x_sk" in s:
-        out["x_sk_min"], out["x_sk_max"] = float(np.nanmin(s["servo.x_sk"])), float(np.nanmax(s["servo.x_sk"]))
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
-
-
 def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, write=True,
                  overrides=None, engine="master") -> RunOutput:
     """Run a scenario (a :class:`Scenario` or a path); write its result folder under ``out_dir``.
@@ -201,7 +130,7 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
     stop = stop_time_for(sc, system)
     master = Master.from_system(system, step=sc.step, scheme=sc.scheme, order=sc.order)
     record = _recordable(master, sc.record, strict=sc.record != DEFAULT_RECORD)
-    folder = _new_folder(out_dir, sc.name) if write else None
+    folder = new_result_folder(out_dir, sc.name) if write else None
     meta = dict(scenario=sc.as_dict(), status="running", started=_time.strftime("%Y-%m-%dT%H:%M:%S"),
                 versions=versions(), scheme=sc.scheme, step=sc.step, stop_time=stop, order=master.order,
                 parameters=_effective_parameters(system, ports))
@@ -246,43 +175,3 @@ def _effective_parameters(system, ports):
     return out
 
 
-def _new_folder(out_dir, name):
-    base = Path(out_dir)
-    base.mkdir(parents=True, exist_ok=True)
-    stamp = _time.strftime("%Y%m%d-%H%M%S")
-    folder = base / f"{name}_{stamp}"
-    i = 1
-    while folder.exists():
-        folder = base / f"{name}_{stamp}_{i}"
-        i += 1
-    folder.mkdir()
-    return folder
-
-
-def write_result(folder, res: Result, meta: dict) -> Path:
-    """signals.csv (quoted header, time first), signals.npz and metadata.json (the plots are
-    drawn from them by :func:`camless_fmu.analysis.plots.plot_result`)."""
-    folder = Path(folder)
-    names = list(res.signals)
-    cols = [res.time] + [res.signals[n] for n in names]
-    data = np.column_stack(cols) if len(res.time) else np.zeros((0, len(cols)))
-    header = ",".join(f'"{n}"' for n in ["time"] + names)
-    np.savetxt(folder / "signals.csv", data, delimiter=",", header=header, comments="", fmt="%.17g")
-    np.savez_compressed(folder / "signals.npz", time=res.time, **{n: res.signals[n] for n in names})
-    (folder / "metadata.json").write_text(json.dumps(meta, indent=2, default=str))
-    incomplete = folder / "INCOMPLETE"
-    if res.status != "complete":
-        incomplete.write_text(f"{res.status}: {res.message}\n")
-    elif incomplete.exists():
-        incomplete.unlink()
-    return folder
-
-
-def read_result(folder) -> tuple[Result, dict]:
-    folder = Path(folder)
-    meta = json.loads((folder / "metadata.json").read_text())
-    z = np.load(folder / "signals.npz")
-    sig = {k: z[k] for k in z.files if k != "time"}
-    res = Result(z["time"], sig, meta.get("units", {}), status=meta.get("status", "?"),
-                 message=meta.get("message", ""), scheme=meta.get("scheme", ""), step=meta.get("step", 0.0))
-    return res, meta

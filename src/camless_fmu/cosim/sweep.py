@@ -85,7 +85,7 @@ def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: 
     """Run the grid on Dask; write ``sweep.csv``, ``sweep.json`` and plots into ``out_dir``."""
     from dask.distributed import Client, LocalCluster, as_completed
 
-    from camless_fmu.cosim.runner import ensure_fmus
+    from camless_fmu.fmi.build import ensure_fmus
 
     fmu_dir = str(Path(fmu_dir).resolve())
     ensure_fmus(fmu_dir)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, tostring
 
-from camless_fmu.cosim.units import check_units, variable_unit
+from camless_fmu.cosim.units import check_connections, variable_unit
 
 __all__ = ["Component", "Connection", "System", "SystemError_", "default_system", "write_ssp",
            "read_ssp", "fmu_ports", "validate_system", "DEFAULT_COMPONENTS"]
@@ -176,24 +176,10 @@ def validate_system(system: System, ports: dict | None = None) -> dict:
     if dup:
         raise SystemError_(f"system {system.name!r}: duplicate component name(s) {dup}")
     ports = ports or {c.name: fmu_ports(c.source) for c in system.components}
-    fed = {}
-    for con in system.connections:
-        for elem in (con.start_element, con.end_element):
-            if elem not in ports:
-                raise SystemError_(f"connection {con}: no component {elem!r} in the system")
-        src, dst = ports[con.start_element], ports[con.end_element]
-        if con.start_connector not in src["outputs"]:
-            raise SystemError_(f"connection {con}: {con.start_element} has no output {con.start_connector!r} "
-                               f"(outputs: {', '.join(src['outputs'])})")
-        if con.end_connector not in dst["inputs"]:
-            raise SystemError_(f"connection {con}: {con.end_element} has no input {con.end_connector!r} "
-                               f"(inputs: {', '.join(dst['inputs'])})")
-        check_units(src["outputs"][con.start_connector], dst["inputs"][con.end_connector],
-                    f"connection {con}", SystemError_)
-        key = (con.end_element, con.end_connector)
-        if key in fed:
-            raise SystemError_(f"input {con.end_element}.{con.end_connector} is fed twice: {fed[key]} and {con}")
-        fed[key] = con
+    check_connections([(c.start_element, c.start_connector, c.end_element, c.end_connector)
+                       for c in system.connections],
+                      {n: p["outputs"] for n, p in ports.items()}, {n: p["inputs"] for n, p in ports.items()},
+                      SystemError_)
     for c in system.components:
         params = ports[c.name]["parameters"]
         for pname, value in c.parameters.items():

@@ -13,16 +13,21 @@ interpreter).
 from __future__ import annotations
 
 import ast
+import logging
+import zipfile
+from xml.etree import ElementTree
 import tempfile
 from pathlib import Path
 
 from camless_fmu.fmi.registry import SPEC_MODULES, SPECS
 
-__all__ = ["build_fmus", "runtime_files", "PACKAGE_DIR", "SCRIPTS_DIR", "DEFAULT_FMU_DIR"]
+__all__ = ["build_fmus", "ensure_fmus", "runtime_files", "PACKAGE_DIR", "SCRIPTS_DIR", "DEFAULT_FMU_DIR"]
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 SCRIPTS_DIR = PACKAGE_DIR / "fmi" / "scripts"
 DEFAULT_FMU_DIR = Path("fmus")
+
+log = logging.getLogger("camless_fmu.fmi.build")
 
 
 def _module_file(name: str) -> Path:
@@ -172,3 +177,36 @@ def _build_fmi3(dest: Path, names) -> list[Path]:
                                        project_files=[tmp / "camless_fmu", SCRIPTS_DIR / "_camless_path.py"])
             out.append(Path(fmu))
     return out
+
+
+# -- staleness ---------------------------------------------------------------------------------
+def _fmu_matches_spec(path: Path, spec) -> bool:
+    """True when the FMU has the spec's variables and carries the current package code."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ElementTree.fromstring(z.read("modelDescription.xml"))
+            names = [v.get("name") for v in root.iter("ScalarVariable")]
+            if names != [v["name"] for v in spec.variables()]:
+                return False
+            files = runtime_files(spec.model_name)
+            shipped = {n[len("resources/"):] for n in z.namelist()
+                       if n.startswith("resources/camless_fmu/") and n.endswith(".py")}
+            if shipped != set(files):
+                return False
+            files["_camless_path.py"] = SCRIPTS_DIR / "_camless_path.py"
+            for arc, f in files.items():
+                if z.read("resources/" + arc) != f.read_bytes():
+                    return False
+    except Exception:  # noqa: BLE001 - a missing or broken file is rebuilt
+        return False
+    return True
+
+
+def ensure_fmus(fmu_dir="fmus", names=None, rebuild=False) -> list:
+    """Build the FMUs that are missing or were built from other code; returns those built."""
+    fmu_dir = Path(fmu_dir)
+    todo = [n for n in (names or SPECS) if rebuild or not _fmu_matches_spec(fmu_dir / f"{n}.fmu", SPECS[n])]
+    if todo:
+        log.info("building %s into %s", ", ".join(todo), fmu_dir)
+        build_fmus(fmu_dir, todo)
+    return todo
