@@ -145,12 +145,10 @@ def _reference(fmu: Path, t, inputs: dict | None, outputs, stop):
 def build_kits(dest="kits", fmu_dir="fmus", names=None) -> list[Path]:
     """Build the kits named (default: all) under ``dest``; returns their folders."""
     from camless_fmu.fmi.build import ensure_fmus
+    from camless_fmu.fmi.registry import select
 
     ensure_fmus(fmu_dir)
-    names = list(KITS) if names is None else list(names)
-    unknown = sorted(set(names) - set(KITS))
-    if unknown:
-        raise ValueError(f"no kit for {', '.join(unknown)}; kits: {', '.join(KITS)}")
+    names = select(names, KITS, "kit")
     out = []
     for name in names:
         kit = KITS[name]

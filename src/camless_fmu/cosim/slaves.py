@@ -126,20 +126,19 @@ class FmuSlave(SlaveBase):
     def _fmt_messages(self):
         return "; ".join(m for _, m in self._messages) or "none"
 
+    #: variable type -> (fmpy setter, cast) for parameters
+    _SETTERS = {"Real": ("setReal", float), "Integer": ("setInteger", int), "Enumeration": ("setInteger", int),
+                "Boolean": ("setBoolean", bool)}
+
     def set_parameters(self, values):
         for k, v in values.items():
             var = self.vars.get(k)
             if var is None:
                 raise MasterError(f"{self.name}: no variable {k!r} in {self.path.name}")
-            vr = [var.valueReference]
-            if var.type == "Real":
-                self.fmu.setReal(vr, [float(v)])
-            elif var.type in ("Integer", "Enumeration"):
-                self.fmu.setInteger(vr, [int(v)])
-            elif var.type == "Boolean":
-                self.fmu.setBoolean(vr, [bool(v)])
-            else:
+            if var.type not in self._SETTERS:
                 raise MasterError(f"{self.name}: parameter {k} of type {var.type} is not supported")
+            setter, cast = self._SETTERS[var.type]
+            getattr(self.fmu, setter)([var.valueReference], [cast(v)])
 
     def enter_init(self):
         self.fmu.enterInitializationMode()
@@ -206,25 +205,30 @@ class FmuSlave(SlaveBase):
     def do_step(self, t, h):
         return self._status(self._raw_step(self.fmu.component, t, h, 1))
 
+    #: fmpy's names of the FMU state calls (FMI 2.0 spells them FMUstate, FMI 3.0 FMUState)
+    _STATE_CALLS = ("getFMUstate", "setFMUstate", "freeFMUstate", "serializeFMUstate", "deSerializeFMUstate")
+
     def get_state(self):
-        return self.fmu.getFMUstate()
+        return getattr(self.fmu, self._STATE_CALLS[0])()
 
     def set_state(self, s):
-        self.fmu.setFMUstate(s)
+        getattr(self.fmu, self._STATE_CALLS[1])(s)
 
     def serialize_state(self) -> bytes:
-        st = self.fmu.getFMUstate()
+        get, _, free, serialize, _ = (getattr(self.fmu, n) for n in self._STATE_CALLS)
+        st = get()
         try:
-            return bytes(self.fmu.serializeFMUstate(st))
+            return bytes(serialize(st))
         finally:
-            self.fmu.freeFMUstate(st)
+            free(st)
 
     def restore_state(self, blob: bytes):
-        st = self.fmu.deSerializeFMUstate(bytes(blob))
+        _, set_, free, _, deserialize = (getattr(self.fmu, n) for n in self._STATE_CALLS)
+        st = deserialize(bytes(blob))
         try:
-            self.fmu.setFMUstate(st)
+            set_(st)
         finally:
-            self.fmu.freeFMUstate(st)
+            free(st)
 
 
 # -- the master -----------------------------------------------------------------------------------
@@ -234,7 +238,8 @@ class FmuSlave3(FmuSlave):
     """An FMI 3.0 co-simulation FMU on fmpy's ``FMU3Slave`` (fmpy's calls, not raw ctypes:
     FMI 3.0 is the second interface here, FMI 2.0 the fast one)."""
 
-    _REAL = "Float64"
+    _STATE_CALLS = ("getFMUState", "setFMUState", "freeFMUState", "serializeFMUState", "deserializeFMUState")
+    _SETTERS = {"Float64": ("setFloat64", float), "Int32": ("setInt32", int), "Boolean": ("setBoolean", bool)}
 
     def instantiate(self, start_time, stop_time, callbacks=None):
         from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
@@ -254,21 +259,6 @@ class FmuSlave3(FmuSlave):
                                     time=start_time, messages=self.messages()) from None
         self.instantiated = True
         self._times = (start_time, stop_time)
-
-    def set_parameters(self, values):
-        for k, v in values.items():
-            var = self.vars.get(k)
-            if var is None:
-                raise MasterError(f"{self.name}: no variable {k!r} in {self.path.name}")
-            vr = [var.valueReference]
-            if var.type == "Float64":
-                self.fmu.setFloat64(vr, [float(v)])
-            elif var.type == "Int32":
-                self.fmu.setInt32(vr, [int(v)])
-            elif var.type == "Boolean":
-                self.fmu.setBoolean(vr, [bool(v)])
-            else:
-                raise MasterError(f"{self.name}: parameter {k} of type {var.type} is not supported")
 
     def enter_init(self):
         self.fmu.enterInitializationMode(startTime=self._times[0], stopTime=self._times[1])
@@ -311,23 +301,3 @@ class FmuSlave3(FmuSlave):
         except FMICallException as e:
             return self._status(int(e.status))
         return 0
-
-    def get_state(self):
-        return self.fmu.getFMUState()
-
-    def set_state(self, s):
-        self.fmu.setFMUState(s)
-
-    def serialize_state(self) -> bytes:
-        st = self.fmu.getFMUState()
-        try:
-            return bytes(self.fmu.serializeFMUState(st))
-        finally:
-            self.fmu.freeFMUState(st)
-
-    def restore_state(self, blob: bytes):
-        st = self.fmu.deserializeFMUState(bytes(blob))
-        try:
-            self.fmu.setFMUState(st)
-        finally:
-            self.fmu.freeFMUState(st)

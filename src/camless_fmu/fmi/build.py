@@ -19,7 +19,7 @@ from xml.etree import ElementTree
 import tempfile
 from pathlib import Path
 
-from camless_fmu.fmi.registry import SPEC_MODULES, SPECS
+from camless_fmu.fmi.registry import SPEC_MODULES, SPECS, select
 
 __all__ = ["build_fmus", "ensure_fmus", "runtime_files", "PACKAGE_DIR", "SCRIPTS_DIR", "DEFAULT_FMU_DIR"]
 
@@ -131,51 +131,31 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
     """Build the FMUs named (default: all) into ``dest``; returns the .fmu paths. ``fmi = 3``
     builds FMI 3.0 FMUs with pythonfmu3 (the same specs, the same physics)."""
     if fmi == 3:
-        return _build_fmi3(Path(dest), names)
-    from pythonfmu import FmuBuilder
+        from pythonfmu3 import FmuBuilder
+    else:
+        from pythonfmu import FmuBuilder
 
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    names = list(SPECS) if names is None else list(names)
-    unknown = sorted(set(names) - set(SPECS))
-    if unknown:
-        raise ValueError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(SPECS)}")
+    names = select(names, SPECS)
     out = []
     for name in names:
         with tempfile.TemporaryDirectory(prefix="camless_build_") as tmp:
-            pkg = Path(tmp) / "camless_fmu"
-            for arc, src in runtime_files(name).items():
-                target = Path(tmp) / arc
-                target.parent.mkdir(parents=True, exist_ok=True)
-                target.write_bytes(src.read_bytes())
-            fmu = FmuBuilder.build_FMU(SCRIPTS_DIR / f"{name}.py", dest=dest,
-                                       project_files=[pkg, SCRIPTS_DIR / "_camless_path.py"])
-            _correct_linux_binary(Path(fmu), name)
-            out.append(Path(fmu))
-    return out
-
-
-def _build_fmi3(dest: Path, names) -> list[Path]:
-    from pythonfmu3 import FmuBuilder
-
-    dest.mkdir(parents=True, exist_ok=True)
-    names = list(SPECS) if names is None else list(names)
-    unknown = sorted(set(names) - set(SPECS))
-    if unknown:
-        raise ValueError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(SPECS)}")
-    out = []
-    for name in names:
-        with tempfile.TemporaryDirectory(prefix="camless_build3_") as tmp:
             tmp = Path(tmp)
-            for arc, src in runtime_files(name, fmi=3).items():
+            for arc, src in runtime_files(name, fmi=fmi).items():
                 target = tmp / arc
                 target.parent.mkdir(parents=True, exist_ok=True)
                 target.write_bytes(src.read_bytes())
-            script = tmp / f"{name}.py"
-            script.write_text(script3(name))
-            fmu = FmuBuilder.build_FMU(script, dest=dest,
-                                       project_files=[tmp / "camless_fmu", SCRIPTS_DIR / "_camless_path.py"])
-            out.append(Path(fmu))
+            if fmi == 3:
+                script = tmp / f"{name}.py"
+                script.write_text(script3(name))
+            else:
+                script = SCRIPTS_DIR / f"{name}.py"
+            fmu = Path(FmuBuilder.build_FMU(script, dest=dest,
+                                            project_files=[tmp / "camless_fmu", SCRIPTS_DIR / "_camless_path.py"]))
+            if fmi == 2:
+                _correct_linux_binary(fmu, name)
+            out.append(fmu)
     return out
 
 

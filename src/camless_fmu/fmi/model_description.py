@@ -15,7 +15,7 @@ from xml.etree.ElementTree import Element, SubElement
 from camless_fmu import __version__
 from camless_fmu.fmi.spec import UNIT_EXPONENTS, UNIT_FACTOR, FmuSpec
 
-__all__ = ["model_description", "fmt"]
+__all__ = ["model_description", "common_sections", "unit_definitions", "fmt"]
 
 
 def fmt(x) -> str:
@@ -24,6 +24,31 @@ def fmt(x) -> str:
     if isinstance(x, int):
         return str(x)
     return repr(float(x))
+
+
+def unit_definitions(root: Element, model_name: str, units) -> None:
+    """``UnitDefinitions`` with the SI base-unit exponents (and factor) of every unit used."""
+    if not units:
+        return
+    ud = SubElement(root, "UnitDefinitions")
+    for u in sorted(units):
+        if u not in UNIT_EXPONENTS:
+            raise ValueError(f"{model_name}: unit {u!r} has no SI definition in UNIT_EXPONENTS")
+        ue = SubElement(ud, "Unit", dict(name=u))
+        base = {k: str(e) for k, e in UNIT_EXPONENTS[u].items()}
+        if u in UNIT_FACTOR:
+            base["factor"] = fmt(UNIT_FACTOR[u])
+        SubElement(ue, "BaseUnit", base)
+
+
+def common_sections(root: Element, spec: FmuSpec, log_categories: dict, units) -> None:
+    """The sections both FMI versions share: units, log categories, default experiment."""
+    unit_definitions(root, spec.model_name, units)
+    cats = SubElement(root, "LogCategories")
+    for name, desc in log_categories.items():
+        SubElement(cats, "Category", dict(name=name, description=desc))
+    SubElement(root, "DefaultExperiment", dict(startTime="0.0", stopTime=fmt(spec.stop_time),
+                                                stepSize=fmt(spec.step_size)))
 
 
 def model_description(spec: FmuSpec, log_categories: dict, author: str = "camless-fmu",
@@ -46,22 +71,7 @@ def model_description(spec: FmuSpec, log_categories: dict, author: str = "camles
         canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
         canGetAndSetFMUstate="true", canSerializeFMUstate="true",
         providesDirectionalDerivative="false"))
-    units = sorted({v["unit"] for v in variables if v["unit"]})
-    if units:
-        ud = SubElement(root, "UnitDefinitions")
-        for u in units:
-            if u not in UNIT_EXPONENTS:
-                raise ValueError(f"{spec.model_name}: unit {u!r} has no SI definition in UNIT_EXPONENTS")
-            ue = SubElement(ud, "Unit", dict(name=u))
-            base = {k: str(e) for k, e in UNIT_EXPONENTS[u].items()}
-            if u in UNIT_FACTOR:
-                base["factor"] = fmt(UNIT_FACTOR[u])
-            SubElement(ue, "BaseUnit", base)
-    cats = SubElement(root, "LogCategories")
-    for name, desc in log_categories.items():
-        SubElement(cats, "Category", dict(name=name, description=desc))
-    SubElement(root, "DefaultExperiment", dict(startTime="0.0", stopTime=fmt(spec.stop_time),
-                                                stepSize=fmt(spec.step_size)))
+    common_sections(root, spec, log_categories, {v["unit"] for v in variables if v["unit"]})
     mv = SubElement(root, "ModelVariables")
     for vr, v in enumerate(variables):
         attrs = dict(name=v["name"], valueReference=str(vr), description=v["description"],

@@ -14,8 +14,8 @@ import uuid
 from xml.etree.ElementTree import Element, SubElement
 
 from camless_fmu import __version__
-from camless_fmu.fmi.model_description import fmt
-from camless_fmu.fmi.spec import UNIT_EXPONENTS, UNIT_FACTOR, FmuSpec
+from camless_fmu.fmi.model_description import common_sections, fmt
+from camless_fmu.fmi.spec import FmuSpec
 
 __all__ = ["model_description3", "time_value_reference"]
 
@@ -43,21 +43,7 @@ def model_description3(spec: FmuSpec, log_categories: dict, author: str = "camle
         canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
         canSerializeFMUState="true", providesDirectionalDerivatives="false",
         canHandleVariableCommunicationStepSize="true", hasEventMode="false"))
-    units = sorted({v["unit"] for v in variables if v["unit"]} | {"s"})
-    ud = SubElement(root, "UnitDefinitions")
-    for u in units:
-        if u not in UNIT_EXPONENTS:
-            raise ValueError(f"{spec.model_name}: unit {u!r} has no SI definition in UNIT_EXPONENTS")
-        ue = SubElement(ud, "Unit", dict(name=u))
-        base = {k: str(e) for k, e in UNIT_EXPONENTS[u].items()}
-        if u in UNIT_FACTOR:
-            base["factor"] = fmt(UNIT_FACTOR[u])
-        SubElement(ue, "BaseUnit", base)
-    cats = SubElement(root, "LogCategories")
-    for name, desc in log_categories.items():
-        SubElement(cats, "Category", dict(name=name, description=desc))
-    SubElement(root, "DefaultExperiment", dict(startTime="0.0", stopTime=fmt(spec.stop_time),
-                                                stepSize=fmt(spec.step_size)))
+    common_sections(root, spec, log_categories, {v["unit"] for v in variables if v["unit"]} | {"s"})
     mv = SubElement(root, "ModelVariables")
     SubElement(mv, "Float64", dict(name="time", valueReference=str(time_value_reference(spec)),
                                    causality="independent", variability="continuous", unit="s",

@@ -14,7 +14,7 @@ from camless_fmu.fmi.specs.piezo import PIEZO
 from camless_fmu.fmi.specs.sensor import SENSOR
 from camless_fmu.fmi.specs.servo import SERVO
 
-__all__ = ["SPECS", "SPEC_MODULES"]
+__all__ = ["SPECS", "SPEC_MODULES", "select"]
 
 #: model name -> spec
 SPECS = {s.model_name: s for s in (PIEZO, SERVO, HYDRAULIC, LIFT, CASCADE, PID, SENSOR)}
@@ -29,3 +29,12 @@ SPEC_MODULES = {
     "PIDCascadeController": ("camless_fmu.fmi.specs.controllers", "PID"),
     "PositionSensor": ("camless_fmu.fmi.specs.sensor", "SENSOR"),
 }
+
+
+def select(names, known, what: str = "FMU") -> list:
+    """``names`` (default: all of ``known``), refused with the known ones listed if any is not."""
+    names = list(known) if names is None else list(names)
+    unknown = sorted(set(names) - set(known))
+    if unknown:
+        raise ValueError(f"unknown {what}(s) {', '.join(unknown)}; known: {', '.join(known)}")
+    return names
