@@ -135,7 +135,7 @@ def test_rest_detection_accepts_a_profile_resting_at_1e9_m():
     assert not c.at_rest(2e-6, 0.0) and not c.at_rest(1e-9, 0.01)
 
 
-@pytest.mark.parametrize("rpm, error, landing", [(8000.0, 0.0073, 0.095), (7000.0, 0.0066, 0.080)])
+@pytest.mark.parametrize("rpm, error, landing", [(8000.0, 0.0058, 0.095), (7000.0, 0.0056, 0.074)])
 def test_renault_fmu_container_in_parallel_mode(fmu_dir, rpm, error, landing):
     """Renault's FMU Container (a compiled C host, parallel mode: Jacobi) gives the figure of
     this master's Jacobi run, to the start: it initializes a loop from the input start values."""
@@ -149,7 +149,10 @@ def test_renault_fmu_container_in_parallel_mode(fmu_dir, rpm, error, landing):
     assert m["max_position_error_rel"] <= 0.01 and m["max_position_error_rel"] == pytest.approx(error, rel=0.05)
     assert m["landed"] and m["seating_velocity"] <= 0.1
     assert m["seating_velocity"] == pytest.approx(landing, rel=0.05)
-    assert np.ptp(res["controller.V_in"][res.time <= 2e-3]) < 5.0       # a quiet start there too
+    # a quiet start there too: no steps (this host starts the servo off its hold position, and
+    # the hold's integral walks the drive back there, 11 V over the first 2 ms)
+    V0 = res["controller.V_in"][res.time <= 2e-3]
+    assert np.abs(np.diff(V0)).max() < 1.0 and np.ptp(V0) < 15.0
 
 
 def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):

@@ -51,6 +51,8 @@ eq. (37). See docs/model.md, section 5, for the derivation and the deviations fr
 
 from __future__ import annotations
 
+import math
+
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
 from camless_fmu.physics.sampling import Sampled
@@ -76,14 +78,18 @@ class CascadeController(Sampled):
         self.v_hat = 0.0
         self.x_land = None
         self.e_int = 0.0
+        self.e_hold = 0.0
         self.ex_int = 0.0
         self.meas_prev = None
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
         m = self.m
-        self.dob = FlowDisturbanceObserver(m, self.p.omega_dob, self.Ts, self.p.dob_limit * m.K_q)
+        self.dob = FlowDisturbanceObserver(m, self.p.omega_dob, self.Ts, self.p.dob_limit * m.K_q, self.p.dob_order)
         self.dob.reset(min(max(-m.V_H * m.K_q * self.p.hold_opening, -m.p_S), m.p_S))
         self.d_hat = 0.0
         self.xp_hist = []
+        self.charging = False
+        self.F_liftoff = 0.0
+        self.p_charge = None
         self._start()
 
     def _update_pressure(self, x_p: float, v_v: float, x_v: float, F_gas: float):
@@ -114,8 +120,8 @@ class CascadeController(Sampled):
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
-              "v_hat", "y_play", "holding", "e_int", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
-              "dob_state", "d_hat", "xp_hist")
+              "v_hat", "y_play", "holding", "e_int", "e_hold", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
+              "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d")
 
     @property
     def dob_state(self):
@@ -151,18 +157,29 @@ class CascadeController(Sampled):
         else:
             a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
         self.v_prev = v_v
-        xp_meas, vv_meas = x_p, v_v
-        # The reference and the valve state at the instant the command acts (host schedule).
-        rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
-            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
+        xp_meas, vv_meas, x_meas, x_ref_host = x_p, v_v, x_v, x_v_ref
+        if t is not None:
+            self.timing.update(t, t_ref, t_x_sk, t_x_v)
         self.xp_hist.insert(0, xp_meas)
         del self.xp_hist[LoopTiming.MAX_LAG:]
+        on_seat = x_meas <= p.seat_band and abs(vv_meas) < 1e-4
+        if self.charging and not self.at_rest(x_v_ref, v_v_ref) and not on_seat:
+            # lift-off: the pressure that moved the valve is the load that held it
+            self.charging = False
+            self.F_liftoff = self._load_at_liftoff(vv_meas)
         if p.disturbance_observer:
             # lumped flow disturbance from the servo position the valve saw over the last sample
             # and the velocity measured at its end
             lag = min(max(self.timing.n_v - self.timing.n_p, 0), len(self.xp_hist) - 1)
             Q_m = m.K_q * (m.W * self.xp_hist[lag] - m.x_sk_null)
-            self.d_hat = self.dob.update(Q_m, vv_meas, F_gas, x_meas <= p.seat_band and abs(vv_meas) < 1e-4)
+            # a host that shows the valve n_v samples late leaves the loop less phase: slower poles
+            self.dob.set_omega(p.omega_dob * (1 + self.timing.n_v) ** -p.dob_lag_exponent)
+            self.d_hat = self.dob.update(Q_m, vv_meas, F_gas, on_seat)
+        # the valve prediction over the loop delay with the estimated flow disturbance
+        self.pred_d = self.d_hat if p.disturbance_observer else 0.0
+        # The reference and the valve state at the instant the command acts (host schedule).
+        rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
+            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
         lam = p.lambda_outer
         e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
         if rest and x_meas > 0.0:
@@ -191,6 +208,23 @@ class CascadeController(Sampled):
                 + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
         if not rest or p.dob_in_landing:
             Q -= self.d_hat   # the flow that reaches the valve is the flow the law designed
+        if self.charging and not rest and p.liftoff_lift > 0.0:
+            # Charge (docs/model.md 5.9): the reference opens, the valve still sits, and what
+            # holds it is unknown until it moves. Raise the estimated chamber pressure with the
+            # reference's progress until the valve moves (or as the law demands if that is
+            # more): target p* = p_S (x_ref / liftoff_lift)^(1/3) (1 + n_v)^-liftoff_lag_exponent,
+            # linear in time on a jerk-limited opening and as fast as the profile (so, as the
+            # engine speed), lower when the host shows the lift-off n_v samples late; pulled to
+            # over liftoff_pull samples through the seated chamber model T_H p' = V_H (Q + d) - p.
+            p_est = self.dob.p if p.disturbance_observer else self.p_hat
+            scale = (1 + self.timing.n_v) ** -p.liftoff_lag_exponent
+            target = scale * m.p_S * (max(x_ref_host, 0.0) / p.liftoff_lift) ** (1.0 / 3.0)
+            rate = 0.0 if self.p_charge is None else max(target - self.p_charge, 0.0) / Ts
+            self.p_charge = target
+            dp = rate + max(target - p_est, 0.0) / (p.liftoff_pull * Ts)
+            Q = max(Q, (p_est + m.T_H * dp) / m.V_H - self.d_hat)
+        else:
+            self.p_charge = None
         # seated: within the seat band; once holding, within twice the band (a noisy reading
         # must not toggle hold and landing, each hold start being a branch flip)
         if rest and (x_meas <= p.seat_band or (self.holding and x_meas <= 2.0 * p.seat_band)):
@@ -200,6 +234,7 @@ class CascadeController(Sampled):
             s_o = 0.0
             self.ex_int = 0.0
             self.holding = True
+            self.charging = True
         else:
             self.holding = False
         self.s_outer = s_o
@@ -209,6 +244,27 @@ class CascadeController(Sampled):
         x_ref = self.x_sk_ref / m.W
         self.x_p_ref = x_ref
         return self.inner(x_ref, x_p, v_p, (m.x_sk_null + Q_ff / m.K_q) / m.W)
+
+    def _load_at_liftoff(self, v_v: float) -> float:
+        """The closing load found at lift-off, handed to the disturbance observer.
+
+        At the first sample in which the valve moves, the pressure that has just lifted it
+        balances the load that held it: F = A_AK p (eq. 44 with a = v = 0; the error is the
+        pressure rise of one sample). In the observer's model, which has no
+        load, the load is the effective pressure p - F / A_AK and the equivalent flow
+        d = -(F + T_H F') / (A_AK V_H), F' = 0 at lift-off; the observer then follows it as the
+        gas leaves (its ramp state). Returns F [N] (0 without the observer).
+        """
+        m = self.m
+        if not self.p.disturbance_observer:
+            return 0.0
+        ob = self.dob
+        F = max(m.A_AK * ob.p, 0.0)
+        ob.p -= F / m.A_AK
+        ob.v, ob.r = v_v, 0.0
+        ob.d = min(max(ob.d - F / (m.A_AK * m.V_H), -ob.d_max), ob.d_max)
+        self.d_hat = ob.d
+        return F
 
     def inner(self, x_ref: float, x_p: float, v_p: float, x_ff: float | None = None) -> float:
         """Inner law: piezo position reference and measurement -> drive voltage V_in(k).
@@ -228,9 +284,18 @@ class CascadeController(Sampled):
         lam = p.lambda_inner
         kappa = p.integral_inner * lam * lam / 4.0
         e = x_ref - x_p
-        if not (self.saturated or self.holding):    # the seat holds the valve: no windup there
-            self.e_int += Ts * e
-        s_i = lam * e + (v_ref - v_p) + kappa * self.e_int
+        if not self.saturated:
+            if not self.holding:
+                self.e_int += Ts * e
+                self.e_hold = 0.0
+            elif -m.W * e > 0.5 * p.hold_opening:
+                # Holding the seated valve, a separate integral runs while the servo has drifted
+                # more than half the hold opening towards opening (a stroke-gain error that would
+                # open the held servo and lift the valve), at hold_integral of the rate in flight;
+                # it stands still otherwise (through the hysteresis play it would hunt) and is
+                # dropped when the hold ends (the error it corrects is that of the hold)
+                self.e_hold += p.hold_integral * Ts * e
+        s_i = lam * e + (v_ref - v_p) + kappa * (self.e_int + self.e_hold)
         gb_i = m.K_x * m.b_hyst / m.a_n
         GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
         V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(min(p.eta_inner, p.eta_hold) if self.holding else p.eta_inner) * s_i) / gb_i

@@ -50,6 +50,7 @@ the step. Stable for any step.
 from __future__ import annotations
 
 import math
+import random
 
 import numpy as np
 
@@ -124,7 +125,16 @@ class HydraulicPlant:
     def gas_force(self, x_v: float) -> float:
         if not self.gas_armed:
             return 0.0
-        return gas_force(self.p.F_gas_peak, self.p.x_gas, x_v)
+        return gas_force(self.p.F_gas_peak * self.gas_scale(self.landings), self.p.x_gas, x_v)
+
+    def gas_scale(self, cycle: int) -> float:
+        """Cycle-to-cycle factor of the gas force peak, ``1 + gas_variation u``: u uniform in
+        [-1, 1], a function of ``gas_seed`` and the cycle (the number of landings so far), so a
+        run, a restart from a saved state and every host draw the same sequence."""
+        a = self.p.gas_variation
+        if a == 0.0:
+            return 1.0
+        return 1.0 + a * random.Random(self.p.gas_seed * 1_000_003 + cycle).uniform(-1.0, 1.0)
 
     # -- stepping ---------------------------------------------------------------------------
     def _w_free(self, Q: float, F: float):

@@ -32,7 +32,13 @@ the flow the law designed for.
 
 from __future__ import annotations
 
-__all__ = ["FlowDisturbanceObserver", "eso_gains"]
+import math
+
+import numpy as np
+
+from camless_fmu.physics.linear import expm
+
+__all__ = ["FlowDisturbanceObserver", "discrete_eso", "eso_gains"]
 
 
 def eso_gains(m, omega: float):
@@ -45,27 +51,81 @@ def eso_gains(m, omega: float):
     return L1, L2, L3
 
 
-class FlowDisturbanceObserver:
-    """The observer above; ``d`` in m3/s, bounded by ``d_max`` (a share of the full flow)."""
+def discrete_eso(m, omega: float, Ts: float):
+    """The sampled observer of a ramping disturbance: (Phi, Gamma, L).
 
-    def __init__(self, m, omega: float, Ts: float, d_max: float):
-        self.m, self.Ts, self.d_max = m, Ts, d_max
-        self.L1, self.L2, self.L3 = eso_gains(m, omega)
+    States [v, p, d, r] (r = d'), inputs [Q_m, F_m] held over the sample; the model above with
+    ``d' = r, r' = 0``, discretised exactly (``expm`` of the augmented matrix), so the observer
+    carries no Euler error of its own (Ts / T_H = 0.1 would cost a few per cent of the flow).
+    It predicts ``x1 = Phi x + Gamma u`` and corrects with the velocity measured at the end of
+    the sample, ``x+ = x1 + L (v - v1)``: the error obeys e(k+1) = (I - L C) Phi e(k), the
+    observer of the pair (Phi, C Phi), and Ackermann's formula for that pair,
+    ``L = P(Phi) [C Phi; C Phi^2; C Phi^3; C Phi^4]^-1 e_4``, puts all four poles at
+    z = exp(-omega Ts) (``P(z) = (z - exp(-omega Ts))^4``).
+    """
+    a1, a2 = 1.0 / m.T_M, 1.0 / m.T_H
+    beta = m.V_H / m.T_H
+    A = np.zeros((6, 6))
+    A[0, 0], A[0, 1], A[0, 5] = -a1, m.V_M * m.A_AK / m.T_M, -m.V_M / m.T_M
+    A[1, 0], A[1, 1], A[1, 2], A[1, 4] = -(m.A_AK + m.K2Lidx) * beta, -a2, beta, beta
+    A[2, 3] = 1.0
+    E = expm(A * Ts)
+    Phi, Gamma = E[:4, :4], E[:4, 4:]
+    C = np.array([1.0, 0.0, 0.0, 0.0])
+    O = np.array([C @ np.linalg.matrix_power(Phi, i + 1) for i in range(4)])
+    P = np.linalg.matrix_power(Phi - math.exp(-omega * Ts) * np.eye(4), 4)
+    L = P @ np.linalg.solve(O, np.array([0.0, 0.0, 0.0, 1.0]))
+    return Phi, Gamma, L
+
+
+class FlowDisturbanceObserver:
+    """The observer above; ``d`` in m3/s, bounded by ``d_max`` (a share of the full flow).
+
+    ``order`` 1: a constant disturbance, the continuous gains of :func:`eso_gains` on a
+    forward-Euler prediction; ``order`` 2: a ramping one, the exact sampled design of
+    :func:`discrete_eso`.
+    """
+
+    def __init__(self, m, omega: float, Ts: float, d_max: float, order: int = 1):
+        self.m, self.Ts, self.d_max, self.order = m, Ts, d_max, order
         self.A_e = m.A_AK + m.K2Lidx
+        self._gains = {}
+        self.omega = None
+        self.set_omega(omega)
+        self._seat_decay = math.exp(-Ts / m.T_H)
         self.reset()
 
+    def set_omega(self, omega: float):
+        """Place the poles at ``-omega`` (the gains of each omega are computed once)."""
+        if omega == self.omega:
+            return
+        if omega not in self._gains:
+            if self.order == 1:
+                self._gains[omega] = eso_gains(self.m, omega)
+            else:
+                Phi, Gamma, L = discrete_eso(self.m, omega, self.Ts)
+                self._gains[omega] = ([[float(x) for x in row] for row in Phi],
+                                      [[float(x) for x in row] for row in Gamma], [float(x) for x in L])
+        if self.order == 1:
+            self.L1, self.L2, self.L3 = self._gains[omega]
+        else:
+            self._Phi, self._Gamma, self._L = self._gains[omega]
+        self.omega = omega
+
     def reset(self, p: float = 0.0):
-        self.v, self.p, self.d = 0.0, p, 0.0
+        self.v, self.p, self.d, self.r = 0.0, p, 0.0, 0.0
 
     def get_state(self):
-        return (self.v, self.p, self.d)
+        return (self.v, self.p, self.d, self.r)
 
     def set_state(self, s):
-        self.v, self.p, self.d = (float(x) for x in s)
+        self.v, self.p, self.d, self.r = (float(x) for x in s)
 
     def update(self, Q_m: float, v_meas: float, F_m: float, seated: bool):
         """One sample: predict over the last sample with the flow ``Q_m`` the valve saw in it,
         then correct with the velocity measured at its end."""
+        if self.order == 2:
+            return self._update_sampled(Q_m, v_meas, F_m, seated)
         m, Ts = self.m, self.Ts
         v, p, d = self.v, self.p, self.d
         v1 = v + Ts * (m.V_M * (m.A_AK * p - F_m) - v) / m.T_M
@@ -77,4 +137,23 @@ class FlowDisturbanceObserver:
         self.v = v1 + Ts * self.L1 * innov
         self.p = min(max(p1 + Ts * self.L2 * innov, -m.p_S), m.p_S)
         self.d = min(max(d + Ts * self.L3 * innov, -self.d_max), self.d_max)
+        return self.d
+
+    def _update_sampled(self, Q_m: float, v_meas: float, F_m: float, seated: bool):
+        m = self.m
+        if seated:
+            # the valve does not move: only the chamber pressure evolves (exactly, v = 0)
+            g = self._seat_decay
+            self.v, self.r = 0.0, 0.0
+            self.p = min(max(g * self.p + (1.0 - g) * m.V_H * (Q_m + self.d), -m.p_S), m.p_S)
+            return self.d
+        x = (self.v, self.p, self.d, self.r)
+        x1 = [sum(P_ij * x_j for P_ij, x_j in zip(row, x)) + G[0] * Q_m + G[1] * F_m
+              for row, G in zip(self._Phi, self._Gamma)]
+        innov = v_meas - x1[0]
+        L = self._L
+        self.v = x1[0] + L[0] * innov
+        self.p = min(max(x1[1] + L[1] * innov, -m.p_S), m.p_S)
+        self.d = min(max(x1[2] + L[2] * innov, -self.d_max), self.d_max)
+        self.r = x1[3] + L[3] * innov
         return self.d

@@ -20,6 +20,9 @@ class Sampled:
 
     #: inputs after the seven of the laws: the time stamps of the reference and the measurements
     STAMPS = ("t_ref", "t_x_sk", "t_x_v")
+    #: what the valve prediction over the loop delay adds to the model's flow: an estimated
+    #: flow disturbance [m3/s]
+    pred_d = 0.0
 
     def _init_sampling(self, Ts: float):
         self.Ts = Ts
@@ -140,7 +143,7 @@ class Sampled:
             W = self.m.W
             x_sk = [W * x_p] + [W * xp for xp, _ in path]
             x_sk += [x_sk[-1]] * (tm.n_v - len(x_sk))
-            x_v, v_v, a_v = self.outer_predictor.predict(x_v, v_v, a_v, F_gas, x_sk[:tm.n_v])
+            x_v, v_v, a_v = self.outer_predictor.predict(x_v, v_v, a_v, F_gas, x_sk[:tm.n_v], self.pred_d)
         if path:
             x_p, v_p = path[-1]
         return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p

@@ -122,11 +122,12 @@ class OuterPredictor:
         self.m, self.Ts = m, Ts
         self.A_e = m.A_AK + m.K2Lidx
 
-    def predict(self, x: float, v: float, a: float, F: float, x_sk_seq):
+    def predict(self, x: float, v: float, a: float, F: float, x_sk_seq, d: float = 0.0):
+        """``d`` [m3/s] is the estimated flow disturbance, added to the modelled flow."""
         m, h = self.m, self.Ts / self.SUBSTEPS
         g = m.V_M * m.A_AK * m.V_H / m.T_H
         for x_sk in x_sk_seq:
-            Q = m.K_q * (x_sk - m.x_sk_null)
+            Q = m.K_q * (x_sk - m.x_sk_null) + d
             for _ in range(self.SUBSTEPS):
                 da = (g * (Q - self.A_e * v) - (m.T_M * a + v + m.V_M * F) / m.T_H - a) / m.T_M
                 x, v, a = x + h * v, v + h * a, a + h * da

@@ -1,0 +1,163 @@
+"""Parameter records of the controllers and of their model of the plant; the hold point."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from camless_fmu.physics.params.base import P, ParameterError, _Checked
+from camless_fmu.physics.params.plant import HydraulicParams, PiezoElectricalParams, ServoValveParams
+
+__all__ = ["ControllerParams", "PIDParams", "ControllerModel", "hold_point"]
+
+
+@dataclass(frozen=True)
+class _DriveParams(_Checked):
+    """Fields shared by both controllers: sampling, the drive stage, the dwell and the landing."""
+
+    Ts: float = P(20e-6, "s", 0, 1e-2, "sampling time", "paper", lo_open=True)
+    hysteresis_compensation: bool = P(True, "", 0, 1, "switching term a(-1)^q / b on or off", kind="bool")
+    branch_deadband: float = P(0.2, "", 0, 10, "reversal of the demanded P-layer voltage, in units of a/b, that flips q")
+    gas_feedforward: bool = P(False, "", 0, 1, "feed forward the modelled gas force (the gas model of the "
+                             "controller; off: the load is found at lift-off by the observer)", kind="bool")
+    hold_opening: float = P(0.0075e-3, "m", 0, 1e-2,
+                            "closing servo opening commanded while the reference rests at zero lift "
+                            "(holds the valve on its seat)")
+    seat_band: float = P(2e-6, "m", 0, 1e-3, "valve lift below which a resting valve counts as seated")
+    landing_speed: float = P(0.03, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
+    V_min: float = P(0.0, "V", -1000, 1000, "lower drive voltage limit")
+    V_max: float = P(150.0, "V", -1000, 1000, "upper drive voltage limit")
+    hold_branch: int = P(1, "", 0, 1, "hysteresis branch while the seated valve is held: 1 the rising one, 0 where the "
+                         "closing left it", kind="int")
+    power_on_start: bool = P(False, "", 0, 1, "start from V_in = 0 (power-on) instead of the hold "
+                             "voltage of the seated valve", kind="bool")
+
+    def _check(self):
+        if self.V_max <= self.V_min:
+            raise ParameterError(f"{type(self).__name__}: V_max = {self.V_max} V must exceed V_min = {self.V_min} V")
+
+
+@dataclass(frozen=True)
+class ControllerParams(_DriveParams):
+    """Discrete cascade of two Lyapunov (sliding-surface) laws, eqs. (23)-(42) and (62)."""
+
+    method: int = P(0, "", 0, 1, "discretisation: 0 Backward Euler, 1 Forward Euler", kind="int")
+    eta_outer: float = P(1.0e4, "1/s", 0, 1e9, "eta of the outer (valve) law", lo_open=True)
+    lambda_outer: float = P(6.0e3, "1/s", 0, 1e9, "lambda of the outer sliding surface", lo_open=True)
+    integral_outer: float = P(0.0, "", 0, 10, "integral term of the outer surface, in units of lambda^3/8 (0: none)")
+    eta_inner: float = P(1.0e6, "1/s", 0, 1e9, "eta of the inner (piezo/servo) law", lo_open=True)
+    lambda_inner: float = P(2.0e4, "1/s", 0, 1e9, "lambda of the inner sliding surface", lo_open=True)
+    integral_inner: float = P(1.0, "", 0, 10, "integral term of the inner surface, in units of lambda^2/4 (0: none)")
+    accel_estimate: int = P(1, "", 0, 1, "valve acceleration for the outer surface: 0 pressure observer, "
+                            "1 backward difference of the measured velocity", kind="int")
+    omega_observer: float = P(1.0e4, "rad/s", 0, 1e6, "poles of the (velocity, pressure) observer", lo_open=True)
+    observer_flow: int = P(1, "", 0, 1, "flow driving the observer: 0 the commanded Q_th, 1 the measured servo position",
+                           kind="int")
+    disturbance_observer: bool = P(True, "", 0, 1, "estimate and cancel a lumped flow disturbance (flow gain, "
+                                   "leakage) with an extended-state observer (off: it costs 0.16 % of the lift "
+                                   "on the nominal plant; see docs/model.md 5.8)", kind="bool")
+    omega_dob: float = P(3.0e4, "rad/s", 0, 1e5, "poles of the disturbance observer", lo_open=True)
+    dob_lag_exponent: float = P(0.3, "", 0, 2, "the observer's poles slow as (1 + n_v)^-exponent with the "
+                                "measurement's extra lag n_v (samples)")
+    dob_order: int = P(2, "", 1, 2, "disturbance model of the observer: 1 constant, 2 ramping (sampled design)", kind="int")
+    dob_in_landing: bool = P(True, "", 0, 1, "cancel the estimated disturbance in the landing too", kind="bool")
+    dob_limit: float = P(0.2e-3, "m", 0, 1e-2, "bound of the estimated disturbance, as a servo opening (d_max / K_q)")
+    liftoff_lift: float = P(40e-6, "m", 0, 1e-2, "reference lift by which the charge of the seated valve reaches "
+                            "the supply pressure, p* = p_S (x_ref / liftoff_lift)^(1/3) (0: no charge, the law's "
+                            "own demand)")
+    liftoff_lag_exponent: float = P(0.4, "", 0, 2, "the charge rate falls as (1 + n_v)^-exponent with the "
+                                    "measurement's extra lag n_v (samples)")
+    liftoff_pull: float = P(3.0, "", 0, 1e3, "samples over which the seated pressure is pulled to its rising target", lo_open=True)
+    inner_accel_ff: float = P(1.0, "", 0, 1, "weight of the differenced reference acceleration in the inner law")
+    hold_integral: float = P(1.0, "", 0, 1, "rate of the inner integral while the seated valve is held and "
+                             "the servo has drifted more than half the hold opening towards opening, as a "
+                             "fraction of its rate in flight (0: frozen)")
+    eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
+                        "drive: the hold needs no fast correction)", lo_open=True)
+
+
+@dataclass(frozen=True)
+class PIDParams(_DriveParams):
+    """PID-PID cascade with feed-forward, the structure named in the paper's introduction.
+
+    It keeps the gas-force feed-forward on by default: it has no observer that could stand in
+    for it (off, its error doubles; docs/results.md).
+    """
+
+    gas_feedforward: bool = P(True, "", 0, 1, "feed forward the modelled gas force", kind="bool")
+    kp_outer: float = P(3.0e3, "1/s", 0, 1e9, "outer P gain: velocity command per position error")
+    ki_outer: float = P(0.0, "1/s2", 0, 1e12, "outer I gain")
+    kd_outer: float = P(0.3, "", 0, 1e6, "outer D gain on the velocity error")
+    kp_inner: float = P(1.0, "", 0, 1e6, "inner P gain: extra free stroke per piezo position error")
+    ki_inner: float = P(200.0, "1/s", 0, 1e9, "inner I gain")
+    kd_inner: float = P(0.0, "s", 0, 1e3, "inner D gain")
+    # the PID outer law has no acceleration feedback: a shallower hold and a faster set-down
+    # land it in every schedule (measured over 5000-8000 rpm, 3 cycles)
+    hold_opening: float = P(0.005e-3, "m", 0, 1e-2,
+                            "closing servo opening commanded while the reference rests at zero lift "
+                            "(holds the valve on its seat)")
+    landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
+
+
+_PZ, _SV, _HY = PiezoElectricalParams(), ServoValveParams(), HydraulicParams()
+
+
+@dataclass(frozen=True)
+class ControllerModel(_Checked):
+    """The controller's own model of the plant (defaults: the nominal plant's values)."""
+
+    a_n: float = P(_SV.a_n, "kg", 0, 1e3, "generalised mass of the piezo/servo mechanics, eq. (19)",
+                   "nominal plant", lo_open=True)
+    b_n: float = P(_SV.b_n, "N s/m", 0, 1e9, "generalised damping, eq. (20)", "nominal plant")
+    c_n: float = P(_SV.c_n, "N/m", 0, 1e11, "generalised stiffness, eq. (21)", "nominal plant", lo_open=True)
+    K_x: float = P(_SV.K_x, "N/m", 0, 1e11, "piezo stiffness", "nominal plant", lo_open=True)
+    W: float = P(_SV.W, "", 0, 1e3, "stroke ratio", "nominal plant", lo_open=True)
+    b_hyst: float = P(_PZ.D_x, "m/V", 0, 1e-3, "slope b of the hysteresis bounds, eqs. (11)-(13)",
+                      "nominal plant (D_x)", lo_open=True)
+    a_hyst: float = P(_PZ.D_x * _PZ.V_h, "m", 0, 1e-3, "half band a of the hysteresis bounds",
+                      "nominal plant (D_x V_h)")
+    T_H: float = P(_HY.T_H, "s", 0, 1, "hydraulic time constant", "nominal plant", lo_open=True)
+    T_M: float = P(_HY.T_M, "s", 0, 10, "mechanical time constant", "nominal plant", lo_open=True)
+    V_H: float = P(_HY.V_H, "Pa s/m3", 0, 1e16, "hydraulic steady-state factor", "nominal plant", lo_open=True)
+    V_M: float = P(_HY.V_M, "m/(N s)", 0, 1e3, "mechanical steady-state factor", "nominal plant", lo_open=True)
+    A_AK: float = P(_HY.A_AK, "m2", 0, 1, "piston area", "nominal plant", lo_open=True)
+    K2Lidx: float = P(_HY.K2Lidx, "m2", 0, 1, "velocity-dependent leakage", "nominal plant")
+    K_q: float = P(_HY.K_q, "m2/s", 0, 1e3, "servo valve flow gain", "nominal plant", lo_open=True)
+    x_sk_null: float = P(_HY.x_sk_null, "m", -0.1, 0.1, "servo middle position", "nominal plant")
+    F_gas_peak: float = P(_HY.F_gas_peak, "N", 0, 1e5, "modelled gas force peak", "nominal plant")
+    x_gas: float = P(_HY.x_gas, "m", 0, 1, "modelled gas force decay length", "nominal plant", lo_open=True)
+    p_S: float = P(_HY.p_S, "Pa", 0, 1e9, "supply pressure (limit of the pressure estimate)", "nominal plant",
+                   lo_open=True)
+
+    @classmethod
+    def from_plant(cls, piezo: PiezoElectricalParams, servo: ServoValveParams, hyd: HydraulicParams):
+        return cls(a_n=servo.a_n, b_n=servo.b_n, c_n=servo.c_n, K_x=servo.K_x, W=servo.W,
+                   b_hyst=piezo.D_x, a_hyst=piezo.D_x * piezo.V_h, T_H=hyd.T_H, T_M=hyd.T_M,
+                   V_H=hyd.V_H, V_M=hyd.V_M, A_AK=hyd.A_AK, K2Lidx=hyd.K2Lidx, K_q=hyd.K_q,
+                   x_sk_null=hyd.x_sk_null, F_gas_peak=hyd.F_gas_peak, x_gas=hyd.x_gas, p_S=hyd.p_S)
+
+    @property
+    def c_m(self) -> float:
+        return 1.0 + self.V_H * self.V_M * self.A_AK * (self.A_AK + self.K2Lidx)
+
+    @property
+    def d_m(self) -> float:
+        return self.V_H * self.V_M * self.A_AK
+
+
+def hold_point(piezo: PiezoElectricalParams | None = None, servo: ServoValveParams | None = None,
+               hyd: HydraulicParams | None = None, hold_opening: float | None = None) -> dict:
+    """The seated valve held shut, at rest: the drive voltage and the positions it gives.
+
+    The servo at ``x_null - hold_opening`` (a small closing opening), the piezo at
+    ``x_p = x_sk / W``, the free stroke ``dx_p = c_n x_p / K_x`` (statics of the mechanics), and
+    the drive voltage charged along the rising branch of the band, ``V_in = dx_p / D_x + V_h``.
+    These are the start values of the plant FMUs' inputs, so that a host that does not propagate
+    initial outputs through the connections still starts at rest.
+    """
+    piezo, servo, hyd = piezo or PiezoElectricalParams(), servo or ServoValveParams(), hyd or HydraulicParams()
+    if hold_opening is None:
+        hold_opening = ControllerParams().hold_opening
+    x_sk = hyd.x_sk_null - hold_opening
+    x_p = x_sk / servo.W
+    dx_p = servo.c_n * x_p / servo.K_x
+    return dict(V_in=dx_p / piezo.D_x + piezo.V_h, dx_p=dx_p, x_p=x_p, x_sk=x_sk)
