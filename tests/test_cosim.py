@@ -33,15 +33,27 @@ def test_cosimulation_reproduces_the_monolithic_loop(fmu_dir):
 
 
 def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir):
-    ref = simulate_monolithic(ActuatorConfig(), step=1e-6)
-    errs = {}
-    for h in (20e-6, 10e-6, 5e-6):
-        r = run_system(default_system(fmu_dir), step=h)
-        k = int(round(20e-6 / h))
-        errs[h] = np.abs(r["hydraulic.x_v"][::k] - ref["x_v"]).max() / LIFT
-    # measured: 0.28 %, 0.15 %, 0.05 % of the lift (docs/results.md)
+    """The paper's laws (no switching on measurements) show the order; the default controller's
+    coupling error at 20 us stays small (docs/results.md, coupling report)."""
+    from camless_fmu.analysis.reports import MODEL_BASED
+    from camless_fmu.physics.params import ControllerParams
+
+    def errors(ctrl, steps):
+        ref = simulate_monolithic(ActuatorConfig(controller=ControllerParams(**ctrl)), step=1e-6)
+        out = {}
+        for h in steps:
+            s = default_system(fmu_dir)
+            s.component("controller").parameters.update(ctrl)
+            r = run_system(s, step=h)
+            k = int(round(20e-6 / h))
+            out[h] = np.abs(r["hydraulic.x_v"][::k] - ref["x_v"]).max() / LIFT
+        return out
+
+    errs = errors(MODEL_BASED, (20e-6, 10e-6, 5e-6))
+    # measured: 0.28 %, 0.14 %, 0.06 % of the lift
     assert errs[20e-6] < 0.005
     assert errs[20e-6] > errs[10e-6] > errs[5e-6]
+    assert errors({}, (20e-6,))[20e-6] < 0.005
 
 
 def _fmpy_parameter_set(system):
@@ -284,3 +296,25 @@ def test_readme_port_table_matches_the_fmus():
         assert f"`{name}`" in text
         for p in list(spec.inputs) + list(spec.outputs)[:3]:
             assert f"`{p.name}`" in text, (name, p.name)
+
+
+def test_reports_splice_into_the_documents_between_their_markers(tmp_path):
+    from camless_fmu.analysis.reports import splice
+
+    doc = tmp_path / "results.md"
+    doc.write_text("intro\n<!-- begin: camless-fmu report force -->\nold 7.1 N\n"
+                   "<!-- end: camless-fmu report force -->\nprose\n")
+    assert splice(doc, "force", "| peak | 7.3 |\n![f](force.png)", tmp_path / "results")
+    text = doc.read_text()
+    assert "old" not in text and "| peak | 7.3 |" in text and "](results/force.png)" in text
+    assert text.startswith("intro\n") and text.endswith("prose\n")
+    assert not splice(doc, "eta", "x", tmp_path)              # no markers: left alone
+    assert not splice(tmp_path / "missing.md", "force", "x")
+
+
+def test_every_report_has_its_place_in_the_documents():
+    docs = "".join(p.read_text() for p in (Path(__file__).resolve().parents[1] / "docs").glob("*.md"))
+    from camless_fmu.analysis import REPORT_NAMES
+
+    for name in REPORT_NAMES:
+        assert f"<!-- begin: camless-fmu report {name} -->" in docs, name

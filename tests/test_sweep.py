@@ -30,3 +30,19 @@ def test_tiny_sweep_on_a_local_cluster_with_a_failing_point(fmu_dir, tmp_path):
         table = list(csv.DictReader(f))
     assert [float(r["lift.rpm"]) for r in table] == [7000.0, 7000.0, 8000.0, 8000.0]
     assert (tmp_path / "error_vs_lift_rpm.png").exists()
+
+
+def test_random_plants_on_a_local_cluster_in_order_and_quietly(fmu_dir, tmp_path, caplog):
+    """The Monte-Carlo path: a list of points (plants drawn at random), rows in their order,
+    and none of the cluster's INFO log unless asked for."""
+    import logging
+
+    from camless_fmu.analysis.robustness import draw_plants
+    from camless_fmu.cosim.sweep import run_points
+
+    plants = draw_plants(3, seed=5)
+    with caplog.at_level(logging.INFO):
+        rows = run_points(plants, tmp_path, fmu_dir=fmu_dir, workers=2, progress=False)
+    assert [r["hydraulic.C_d"] for r in rows] == [p["hydraulic.C_d"] for p in plants]
+    assert all(r["status"] == "complete" and r["max_position_error_rel"] < 0.03 for r in rows)
+    assert not [r for r in caplog.records if r.name.startswith("distributed") and r.levelno < logging.WARNING]

@@ -200,7 +200,8 @@ def cmd_sweep(a):
 
     grid = parse_grid(a.grid)
     rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
-                     progress=not a.no_progress, cycles=a.cycles, scheme=a.scheme, controller=a.controller)
+                     progress=not a.no_progress, verbose=a.verbose, cycles=a.cycles, scheme=a.scheme,
+                     controller=a.controller)
     failed = [r for r in rows if r.get("status") != "complete"]
     print(f"{len(rows)} points, {len(failed)} failed; table {Path(a.out) / 'sweep.csv'}")
     for r in failed:

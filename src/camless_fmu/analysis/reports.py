@@ -10,12 +10,17 @@
 * ``error-models``: claims (a) and (b) on the discrete error models (38)-(41) themselves.
 * ``coupling``: coupling error of the co-simulation against the tightly coupled reference.
 * ``loops``: hysteresis loops of the sandwich and the Preisach model.
+* ``hosts``: the closed-loop figures in every host (:mod:`camless_fmu.analysis.hosts_report`).
+* ``robustness``: the controller at its defaults on plants that differ from its model
+  (:mod:`camless_fmu.analysis.robustness`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import re
 from pathlib import Path
 
 import matplotlib
@@ -31,6 +36,8 @@ from camless_fmu.cosim.runner import ensure_fmus, metrics, simulate_system  # no
 from camless_fmu.cosim.system import default_system  # noqa: E402
 
 from camless_fmu.analysis import REPORT_NAMES  # noqa: E402
+from camless_fmu.analysis.hosts_report import report_hosts  # noqa: E402
+from camless_fmu.analysis.robustness import report_robustness  # noqa: E402
 
 __all__ = ["REPORTS", "run_report"]
 
@@ -139,8 +146,10 @@ def report_force(out: Path, fmu_dir) -> str:
 ETAS = {"outer": np.logspace(2.5, 6.0, 8), "inner": np.logspace(3.0, 6.5, 8)}
 
 
-def report_eta(out: Path, fmu_dir, etas=None) -> str:
-    """Max tracking error against eta, per loop, both methods, nominal model and -20 % mismatch.
+def eta_sweep(fmu_dir, etas=None) -> dict:
+    """Max tracking error [m] against eta, per loop, both methods, nominal model and -20 %
+    mismatch, on the paper's laws (:data:`MODEL_BASED`: the claims are about them); ``inf`` for
+    a run that diverged or lost the valve. Keys ``(loop, "method, model")``.
 
     Each sweep varies the eta of one loop over three and a half decades; the other loop is at
     eta_inner = 1e5 (below 2/Ts, usable by both methods) or eta_outer = 1e4 (default).
@@ -148,16 +157,15 @@ def report_eta(out: Path, fmu_dir, etas=None) -> str:
     etas = etas or ETAS
     m0 = ControllerModel()
     mismatch = {"controller__model__K_q": 0.8 * m0.K_q, "controller__model__a_hyst": 0.8 * m0.a_hyst}
+    laws = {f"controller__{k}": v for k, v in MODEL_BASED.items()}
     data = {}
     for loop in ("outer", "inner"):
+        other = {"controller__eta_inner": 1e5} if loop == "outer" else {}
         for method, label in ((0, "Backward Euler"), (1, "Forward Euler")):
             for mm_label, mm in (("nominal model", {}), ("-20 % mismatch", mismatch)):
                 errs = []
                 for eta in etas[loop]:
-                    # the other loop at a value both methods can use: eta_inner = 1e5 (below
-                    # 2/Ts) while the outer loop is swept, eta_outer = 1e4 (default) otherwise
-                    other = {"controller__eta_inner": 1e5} if loop == "outer" else {}
-                    res = simulate_system(_system(fmu_dir, controller__method=method,
+                    res = simulate_system(_system(fmu_dir, controller__method=method, **laws,
                                                   **{f"controller__eta_{loop}": float(eta)}, **other, **mm),
                                           raise_on_error=False)
                     m = metrics(res)
@@ -165,6 +173,10 @@ def report_eta(out: Path, fmu_dir, etas=None) -> str:
                     ok = res.status == "complete" and np.isfinite(e_any) and e_any < LIFT
                     errs.append(e if ok else float("inf"))
                 data[(loop, f"{label}, {mm_label}")] = errs
+    return data
+
+
+def plot_eta_sweep(data: dict, etas: dict, path: Path):
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True)
     Ts = ControllerParams().Ts
     for ax, loop in zip(axes, ("outer", "inner")):
@@ -186,14 +198,13 @@ def report_eta(out: Path, fmu_dir, etas=None) -> str:
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("max position error during the event [um]\n(x: diverged, or the valve lost)")
     axes[1].legend(fontsize=8)
-    fig.suptitle("Closed loop on the co-simulated FMUs, 8000 rpm, 20 us, Gauss-Seidel")
+    fig.suptitle("Closed loop on the co-simulated FMUs, the paper's laws, 8000 rpm, 20 us, Gauss-Seidel")
     fig.tight_layout()
-    fig.savefig(out / "eta_sweep.png", dpi=100)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
-    js = {loop: {"eta": list(map(float, etas[loop])),
-                 **{k: [None if not math.isfinite(v) else v for v in errs] for (lp, k), errs in data.items() if lp == loop}}
-          for loop in ("outer", "inner")}
-    (out / "eta_sweep.json").write_text(json.dumps(js, indent=2))
+
+
+def eta_tables(data: dict, etas: dict) -> str:
     text = ""
     for loop in ("outer", "inner"):
         keys = [k for (lp, k) in data if lp == loop]
@@ -202,6 +213,19 @@ def report_eta(out: Path, fmu_dir, etas=None) -> str:
         text += f"\n**eta of the {loop} loop** (max position error during the event, um)\n\n"
         text += _md_table([f"eta_{loop} [1/s]"] + keys, rows)
     return text
+
+
+def report_eta(out: Path, fmu_dir, etas=None) -> str:
+    """The eta sweep (:func:`eta_sweep`): figure, JSON and tables."""
+    etas = etas or ETAS
+    data = eta_sweep(fmu_dir, etas)
+    plot_eta_sweep(data, etas, out / "eta_sweep.png")
+    js = {loop: {"eta": list(map(float, etas[loop])),
+                 **{k: [None if not math.isfinite(v) else v for v in errs] for (lp, k), errs in data.items() if lp == loop}}
+          for loop in ("outer", "inner")}
+    (out / "eta_sweep.json").write_text(json.dumps(js, indent=2))
+    return ("The paper's laws (gas-force model fed forward, no disturbance observer, no lift-off "
+            "charge): the claims are about them.\n" + eta_tables(data, etas))
 
 
 def report_error_models(out: Path, fmu_dir=None) -> str:
@@ -235,31 +259,41 @@ def report_error_models(out: Path, fmu_dir=None) -> str:
     return _md_table(["eta [1/s]", "FE factor 1 - Ts eta", "FE error", "BE factor 1/(1 + Ts eta)", "BE error"], rows)
 
 
+#: the paper's laws alone: the modelled gas force fed forward, no observer, no lift-off charge
+#: (a controller without switching on what it measures, whose trajectory varies smoothly with
+#: the communication step; the default's lift-off detection moves by whole samples)
+MODEL_BASED = dict(gas_feedforward=True, disturbance_observer=False, liftoff_lift=0.0)
+
+
 def report_coupling(out: Path, fmu_dir) -> str:
     from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
 
-    ref = simulate_monolithic(ActuatorConfig(), step=1e-6)
-    mono20 = simulate_monolithic(ActuatorConfig(), step=20e-6)
     rows = []
-    for h in (20e-6, 10e-6, 5e-6):
-        res = simulate_system(_system(fmu_dir), step=h)
-        k = int(round(20e-6 / h))
-        x = res["hydraulic.x_v"][::k]
-        d = np.abs(x - ref["x_v"]).max()
-        same = np.abs(x - mono20["x_v"]).max() if h == 20e-6 else None
-        rows.append([f"{h * 1e6:g}", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{res.wall_time:.2f}",
-                     "" if same is None else f"{same:.1e}"])
-    res = simulate_system(_system(fmu_dir), step=20e-6, scheme="jacobi")
-    d = np.abs(res["hydraulic.x_v"] - ref["x_v"]).max()
-    rows.append(["20 (Jacobi)", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{res.wall_time:.2f}", ""])
-    for h in (2e-6,):
-        r = simulate_monolithic(ActuatorConfig(), step=h)
+    for label, ctrl in (("paper's laws (gas model, no observer)", MODEL_BASED), ("default controller", {})):
+        cfg = ActuatorConfig(controller=ControllerParams(**ctrl))
+        ref = simulate_monolithic(cfg, step=1e-6)
+        mono20 = simulate_monolithic(cfg, step=20e-6)
+        params = {f"controller__{k}": v for k, v in ctrl.items()}
+        for h in (20e-6, 10e-6, 5e-6):
+            res = simulate_system(_system(fmu_dir, **params), step=h)
+            k = int(round(20e-6 / h))
+            x = res["hydraulic.x_v"][::k]
+            d = np.abs(x - ref["x_v"]).max()
+            same = np.abs(x - mono20["x_v"]).max() if h == 20e-6 else None
+            rows.append([label, f"{h * 1e6:g}", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{res.wall_time:.2f}",
+                         "" if same is None else f"{same:.1e}"])
+        res = simulate_system(_system(fmu_dir, **params), step=20e-6, scheme="jacobi")
+        d = np.abs(res["hydraulic.x_v"] - ref["x_v"]).max()
+        rows.append([label, "20 (Jacobi)", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{res.wall_time:.2f}", ""])
+        r = simulate_monolithic(cfg, step=2e-6)
         d = np.abs(r["x_v"] - ref["x_v"]).max()
-        rows.append([f"{h * 1e6:g} (monolithic)", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{r['wall_time']:.2f}", ""])
-    return ("Valve position against the monolithic loop exchanging every 1 us (controller at Ts = 20 us "
-            "throughout), 8000 rpm, Gauss-Seidel unless marked; closed loop, so the Jacobi row includes what "
-            "the controller's delay compensation recovers.\n\n" + _md_table(
-                ["communication step [us]", "max coupling error [um]", "[% of lift]", "wall time [s]",
+        rows.append([label, "2 (monolithic)", f"{d * 1e6:.1f}", f"{100 * d / LIFT:.2f}", f"{r['wall_time']:.2f}", ""])
+    return ("Valve position against the monolithic loop of the same controller exchanging every 1 us "
+            "(controller at Ts = 20 us throughout), 8000 rpm, Gauss-Seidel unless marked; closed loop, so the "
+            "Jacobi row includes what the controller's delay compensation recovers. The paper's laws show the "
+            "coupling error's order; the default controller detects the lift-off on the sample grid, so its "
+            "error is set by where the detection falls, not by the exchange step.\n\n" + _md_table(
+                ["controller", "communication step [us]", "max coupling error [um]", "[% of lift]", "wall time [s]",
                  "vs monolithic loop at the same step [m]"], rows))
 
 
@@ -324,13 +358,38 @@ def report_faults(out: Path, fmu_dir) -> str:
 
 
 REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
-           "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops}
+           "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops,
+           "robustness": report_robustness, "hosts": report_hosts}
 assert tuple(REPORTS) == REPORT_NAMES, "camless_fmu.analysis.REPORT_NAMES must list REPORTS"
 
 
-def run_report(name: str, out="docs/results", fmu_dir="fmus") -> Path:
+def splice(doc: Path, name: str, text: str, out: Path | None = None) -> bool:
+    """Put ``text`` between the markers of report ``name`` in ``doc``; False without markers.
+
+    The markers, ``<!-- begin: camless-fmu report NAME -->`` and ``<!-- end: camless-fmu report
+    NAME -->``, make the document's figures those of the last run of the command. Links to the
+    report's figures (``](name.png)``) are made relative to the document (``out``: their folder)."""
+    begin, end = f"<!-- begin: camless-fmu report {name} -->", f"<!-- end: camless-fmu report {name} -->"
+    if not doc.exists():
+        return False
+    body = doc.read_text()
+    if begin not in body or end not in body:
+        return False
+    head, rest = body.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    if out is not None:
+        rel = os.path.relpath(Path(out).resolve(), doc.parent.resolve())
+        text = re.sub(r"\]\(([^)/]+\.png)\)", lambda mt: f"]({rel}/{mt.group(1)})", text)
+    doc.write_text(f"{head}{begin}\n{text.strip()}\n{end}{tail}")
+    return True
+
+
+def run_report(name: str, out="docs/results", fmu_dir="fmus", docs=None) -> Path:
+    """Run report ``name`` (or ``all``) into ``out``; splice each report's text into the
+    documents ``docs`` (default: every ``*.md`` beside ``out``) that carry its markers."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    docs = [Path(d) for d in docs] if docs is not None else sorted(out.parent.glob("*.md"))
     names = list(REPORTS) if name == "all" else [name]
     for n in names:
         if n not in REPORTS:
@@ -339,5 +398,6 @@ def run_report(name: str, out="docs/results", fmu_dir="fmus") -> Path:
     for n in names:
         text = REPORTS[n](out, fmu_dir)
         (out / f"{n}.md").write_text(f"<!-- generated by: camless-fmu report {n} -->\n\n{text}")
-        print(f"{out / (n + '.md')}\n{text}")
+        spliced = [str(d) for d in docs if splice(d, n, text, out)]
+        print(f"{out / (n + '.md')}" + (f" (and {', '.join(spliced)})" if spliced else "") + f"\n{text}")
     return out

@@ -8,7 +8,21 @@ import numpy as np
 
 from camless_fmu.cosim.result import Result
 
-__all__ = ["metrics"]
+__all__ = ["metrics", "cycle_metrics"]
+
+
+def _longest_at_extreme(t, V) -> float:
+    """Longest time [s] the drive voltage stays at its lowest or its highest value of the run:
+    one sample for a drive that touches a limit and leaves, long for a saturation lock-up."""
+    if len(V) < 2 or not np.isfinite(V).all():
+        return float("nan")
+    dt = float(t[1] - t[0])
+    longest = 0
+    for ext in (V.min(), V.max()):
+        at = np.concatenate(([0], (V == ext).astype(np.int8), [0]))
+        edges = np.flatnonzero(np.diff(at))
+        longest = max(longest, int((edges[1::2] - edges[::2]).max()))
+    return longest * dt
 
 
 def metrics(res: Result, lift: float | None = None) -> dict:
@@ -38,7 +52,9 @@ def metrics(res: Result, lift: float | None = None) -> dict:
         if not out["landed"]:
             out["seating_velocity"] = None
     if "controller.V_in" in s:
-        out["V_in_min"], out["V_in_max"] = float(np.nanmin(s["controller.V_in"])), float(np.nanmax(s["controller.V_in"]))
+        V = s["controller.V_in"]
+        out["V_in_min"], out["V_in_max"] = float(np.nanmin(V)), float(np.nanmax(V))
+        out["drive_at_extreme_time"] = _longest_at_extreme(res.time, V)
     if "hydraulic.F_gas" in s:
         out["F_gas_peak"] = float(np.nanmax(s["hydraulic.F_gas"]))
     if "servo.F_load" in s:
@@ -48,3 +64,22 @@ def metrics(res: Result, lift: float | None = None) -> dict:
     if "servo.x_sk" in s:
         out["x_sk_min"], out["x_sk_max"] = float(np.nanmin(s["servo.x_sk"])), float(np.nanmax(s["servo.x_sk"]))
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
+
+
+def cycle_metrics(res: Result, cycle_time: float) -> list:
+    """The figures of :func:`metrics` for each whole engine cycle of a run (``cycle_time`` [s],
+    120 / rpm); the lift of the whole run is the reference of the relative error."""
+    t = res.time
+    n = int(round((t[-1] - t[0]) / cycle_time + 1e-9)) if len(t) else 0
+    lift = float(np.nanmax(res.signals["lift.x_v_ref"])) if n else None
+    out = []
+    for k in range(n):
+        lo, hi = t[0] + k * cycle_time, t[0] + (k + 1) * cycle_time
+        sel = (t >= lo - 1e-12) & (t <= hi + 1e-12)
+        part = Result(time=t[sel], signals={name: v[sel] for name, v in res.signals.items()}, units=res.units)
+        m = metrics(part, lift)
+        if "hydraulic.v_seat" in res.signals and m.get("landed"):
+            # the seating velocity output holds the last landing: this cycle's is its value at the end
+            m["seating_velocity"] = float(res.signals["hydraulic.v_seat"][sel][-1])
+        out.append(m)
+    return out

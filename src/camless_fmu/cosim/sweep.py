@@ -15,10 +15,10 @@ import json
 import time as _time
 from pathlib import Path
 
-__all__ = ["run_point", "run_sweep", "parse_grid"]
+__all__ = ["run_point", "run_points", "run_sweep", "parse_grid"]
 
 COLUMNS = ["max_position_error", "max_position_error_rel", "seating_velocity", "landed", "residual_lift", "max_velocity_error",
-           "V_in_min", "V_in_max"]
+           "V_in_min", "V_in_max", "drive_at_extreme_time"]
 
 
 def parse_grid(items) -> dict:
@@ -83,42 +83,71 @@ def run_point(point: dict, fmu_dir: str, base: dict | None = None, cycles: float
 def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
               progress: bool = True, **kw) -> list:
     """Run the grid on Dask; write ``sweep.csv``, ``sweep.json`` and plots into ``out_dir``."""
+    keys = list(grid)
+    points = [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
+    rows = run_points(points, out_dir, fmu_dir, workers, scheduler, progress, plots=True, **kw)
+    out = Path(out_dir)
+    data = json.loads((out / "sweep.json").read_text())
+    (out / "sweep.json").write_text(json.dumps(dict(grid=grid, **data), indent=2, default=str))
+    return rows
+
+
+def _quiet_cluster_logs():
+    """Raise every ``distributed`` logger to WARNING (importing dask.distributed sets them to
+    INFO from its own configuration); returns what to restore."""
+    import logging
+
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    saved = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.WARNING)
+    return saved
+
+
+def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
+               progress: bool = True, plots: bool = False, verbose: bool = False, **kw) -> list:
+    """Run a list of points (``{"component.parameter": value}`` each, e.g. plants drawn at
+    random) on Dask; rows in the order of ``points``, written to ``sweep.csv`` and ``sweep.json``
+    (and, with ``plots``, the error against each key). The cluster's own log is shown only with
+    ``verbose`` (its warnings and errors always)."""
+    import logging
+
     from dask.distributed import Client, LocalCluster, as_completed
+
+    saved = {} if verbose else _quiet_cluster_logs()
 
     from camless_fmu.fmi.build import ensure_fmus
 
     fmu_dir = str(Path(fmu_dir).resolve())
     ensure_fmus(fmu_dir)
-    keys = list(grid)
-    points = [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
+    keys = list(dict.fromkeys(k for p in points for k in p))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cluster = None
     if scheduler:
         client = Client(scheduler)
     else:
-        import logging
-
         from camless_fmu.cosim import worker_path
 
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.WARNING,
+                               dashboard_address=None, silence_logs=logging.INFO if verbose else logging.WARNING,
                                preload=[worker_path.__file__])
         client = Client(cluster)
     t0 = _time.perf_counter()
-    rows = []
+    rows = [None] * len(points)
     try:
-        futures = [client.submit(run_point, p, fmu_dir, pure=False, **kw) for p in points]
+        futures = {client.submit(run_point, p, fmu_dir, pure=False, **kw): i for i, p in enumerate(points)}
         bar = None
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=len(futures), unit="point")
         for fut in as_completed(futures):
+            i = futures[fut]
             try:
-                rows.append(fut.result())
+                rows[i] = fut.result()
             except Exception as e:  # noqa: BLE001 - a lost worker: report the point, go on
-                rows.append({"status": "failed", "error": f"{type(e).__name__}: {e}"})
+                rows[i] = {**points[i], "status": "failed", "error": f"{type(e).__name__}: {e}"}
             if bar is not None:
                 bar.update(1)
         if bar is not None:
@@ -127,17 +156,18 @@ def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: 
         client.close()
         if cluster is not None:
             cluster.close()
+        for name, level in saved.items():
+            logging.getLogger(name).setLevel(level)
     wall = _time.perf_counter() - t0
-    order = {json.dumps({k: p[k] for k in keys}, sort_keys=True): i for i, p in enumerate(points)}
-    rows.sort(key=lambda r: order.get(json.dumps({k: r.get(k) for k in keys}, sort_keys=True), 1 << 30))
     cols = keys + COLUMNS + ["status", "error", "wall_time"]
     with open(out / "sweep.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
-    (out / "sweep.json").write_text(json.dumps(dict(grid=grid, wall_time=wall, workers=workers, rows=rows),
+    (out / "sweep.json").write_text(json.dumps(dict(wall_time=wall, workers=workers, rows=rows),
                                                indent=2, default=str))
-    _plots(rows, keys, out)
+    if plots:
+        _plots(rows, keys, out)
     return rows
 
 
