@@ -209,9 +209,9 @@ class Sampled:
 
     def check_step(self, t: float, h: float):
         """Raise ``ValueError`` unless the step [t, t+h] starts on the grid or lies inside one sample."""
+        if not (h > 0 and math.isfinite(h)):
+            raise ValueError(f"communication step {h!r} s must be positive and finite")
         ratio = self.Ts / h
-        if h <= 0 or not math.isfinite(h):
-            raise ValueError(f"communication step {h!r} s must be positive")
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
             raise ValueError(
                 f"communication step {h:.6g} s does not divide the sampling time Ts = {self.Ts:.6g} s; "

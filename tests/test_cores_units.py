@@ -1,0 +1,261 @@
+"""Known answers for the small parts of the cores: timing and prediction, state, sampling grid,
+sensor, right-hand sides, parameter records, lift profile (no FMUs)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from camless_fmu.physics.controller import CascadeController
+from camless_fmu.physics.gas import gas_force, gas_force_array
+from camless_fmu.physics.hydraulic import HydraulicPlant
+from camless_fmu.physics.lift import LiftProfile
+from camless_fmu.physics.params import (ControllerModel, HydraulicParams, LiftProfileParams, ParameterError,
+                                        PiezoElectricalParams, SensorParams, ServoValveParams, describe, hold_point,
+                                        with_overrides)
+from camless_fmu.physics.pid import PIDCascadeController
+from camless_fmu.physics.piezo import PiezoElectrical
+from camless_fmu.physics.sensor import PositionSensor
+from camless_fmu.physics.servo import ServoValve
+from camless_fmu.physics.timing import NO_STAMP, InnerPredictor, LoopTiming, OuterPredictor, advance_reference
+
+TS = 20e-6
+
+
+# -- timing ----------------------------------------------------------------------------------------
+def test_loop_timing_reads_lags_from_stamps():
+    tm = LoopTiming(TS)
+    t = 100 * TS
+    tm.update(t, t, t - TS, t - TS)                 # the nominal schedule
+    assert (tm.n_p, tm.n_v, tm.lead_ref) == (0, 0, 0.0)
+    tm.update(t, t + TS, t - 3 * TS, t - 4 * TS)    # Jacobi: the valve three samples more, profile ahead
+    assert (tm.n_p, tm.n_v) == (2, 3) and tm.lead_ref == pytest.approx(TS)
+    tm.update(t, NO_STAMP, NO_STAMP, NO_STAMP)      # unconnected stamps: the nominal schedule
+    assert (tm.n_p, tm.n_v, tm.lead_ref) == (0, 0, 0.0)
+    tm.update(t, t, t - 9 * TS, t - 10 * TS)        # MAX_LAG = 8 extra samples still believed
+    assert (tm.n_p, tm.n_v) == (8, 0)
+    tm.update(t, t, t, t)                           # a stamp of now: no lag, not negative
+    assert (tm.n_p, tm.n_v) == (0, 0)
+    tm.reset()
+    assert (tm.n_p, tm.n_v, tm.lead_ref) == (0, 0, 0.0)
+
+
+def test_reference_advanced_by_its_taylor_series():
+    x, v, a, j, tau = 1e-3, 2.0, -300.0, 5e5, 60e-6
+    want = (x + v * tau + a * tau ** 2 / 2 + j * tau ** 3 / 6, v + a * tau + j * tau ** 2 / 2, a + j * tau)
+    assert advance_reference(x, v, a, j, tau) == pytest.approx(want, rel=1e-12)
+    assert advance_reference(x, v, a, j, 0.0) == (x, v, a)
+    back = advance_reference(x, v, a, j, -tau)
+    assert back[0] == pytest.approx(x - v * tau + a * tau ** 2 / 2 - j * tau ** 3 / 6, rel=1e-12)
+
+
+def test_inner_predictor_is_the_exact_mechanics_over_the_committed_inputs():
+    m = ControllerModel()
+    pred = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, TS)
+    ys = [70.0, 60.0, 50.0]                        # newest first
+    path = pred.predict(30e-6, 0.01, ys, 3)
+    gain = m.K_x * m.b_hyst / m.a_n
+
+    def f(t, s, y):
+        return [s[1], -m.c_n / m.a_n * s[0] - m.b_n / m.a_n * s[1] + gain * y]
+
+    s = [30e-6, 0.01]
+    for i, y in enumerate(reversed(ys)):           # oldest first
+        s = solve_ivp(f, (0, TS), s, args=(y,), rtol=1e-12, atol=1e-18).y[:, -1]
+        assert path[i] == pytest.approx(tuple(s), rel=1e-7, abs=1e-14)
+    assert pred.predict(1.0, 2.0, ys, 0) == []
+    assert len(pred.predict(1.0, 2.0, ys[:2], 3)) == 2     # no more inputs than are known
+
+
+def test_outer_predictor_follows_the_model_and_the_seat():
+    m = ControllerModel()
+    op = OuterPredictor(m, TS)
+    g = m.V_M * m.A_AK * m.V_H / m.T_H
+    A_e = m.A_AK + m.K2Lidx
+    x_sk = m.x_sk_null + 20e-6
+    Q = m.K_q * (x_sk - m.x_sk_null)
+    F, d = 300.0, -1e-5
+
+    def f(t, s):
+        x, v, a = s
+        da = (g * (Q + d - A_e * v) - (m.T_M * a + v + m.V_M * F) / m.T_H - a) / m.T_M
+        return [v, a, da]
+
+    ref = solve_ivp(f, (0, 3 * TS), [1e-3, 1.0, 2000.0], rtol=1e-11, atol=1e-15).y[:, -1]
+    got = op.predict(1e-3, 1.0, 2000.0, F, [x_sk] * 3, d)
+    # four Euler sub-steps per sample (Ts / T_H = 0.1): the displacement, velocity and
+    # acceleration to a few per cent over three samples
+    assert got[0] - 1e-3 == pytest.approx(ref[0] - 1e-3, rel=0.02)
+    assert got[1:] == pytest.approx(tuple(ref[1:]), rel=0.05)
+    # seated with a closing acceleration: stays on the seat; an opening one lifts it off
+    assert op.predict(0.0, 0.0, -100.0, F, [m.x_sk_null - 10e-6] * 3)[:2] == (0.0, 0.0)
+    lifted = op.predict(0.0, 0.0, 5000.0, 0.0, [m.x_sk_null + 50e-6] * 3)
+    assert lifted[0] > 0.0 and lifted[1] > 0.0
+    assert op.predict(1e-3, 1.0, 10.0, F, []) == (1e-3, 1.0, 10.0)
+
+
+# -- states ----------------------------------------------------------------------------------------
+def _drive(core, n, k0=0):
+    out = []
+    for k in range(k0, k0 + n):
+        t = k * TS
+        if isinstance(core, PiezoElectrical):
+            core.step(80.0 + 40.0 * math.sin(2e3 * t), 5.0 * math.cos(3e3 * t), TS)
+            out.append((core.V_z, core.V_a, core.i, core.dx_p))
+        elif isinstance(core, ServoValve):
+            core.step(30e-6 + 5e-6 * math.sin(2e3 * t), 2.0, TS)
+            out.append((core.x, core.v, core.x_sk, core.F_z, core.F_load))
+        elif isinstance(core, HydraulicPlant):
+            core.step(0.33e-3 + 60e-6 * math.sin(4e2 * t), 0.0, TS)
+            out.append((core.x_v, core.v, core.pressure, core.v_seat, core.F_gas, core.seated))
+        elif isinstance(core, PositionSensor):
+            core.step(1e-3 * math.sin(1e3 * t), t, TS)
+            out.append(core.x_out)
+        else:
+            prof = LiftProfile(LiftProfileParams())
+            x, v, a, _, _ = prof.evaluate(t + 2.6e-3)
+            out.append(core.sample(x, v, a, x * 0.99, v * 0.99, 32e-6, 0.0))
+    return out
+
+
+@pytest.mark.parametrize("make", [lambda: PiezoElectrical(), lambda: ServoValve(),
+                                  lambda: HydraulicPlant(HydraulicParams(gas_variation=0.3)),
+                                  lambda: PositionSensor(SensorParams(noise_rms=1e-6, seed=4)),
+                                  lambda: CascadeController(), lambda: PIDCascadeController()],
+                         ids=["piezo", "servo", "hydraulic", "sensor", "cascade", "pid"])
+def test_state_round_trip_continues_bit_for_bit(make):
+    a = make()
+    _drive(a, 400)
+    saved = a.get_state()
+    ahead = _drive(a, 300, 400)
+    b = make()
+    _drive(b, 37)                                   # somewhere else entirely
+    b.set_state(saved)
+    assert _drive(b, 300, 400) == ahead
+    a.set_state(saved)
+    assert _drive(a, 300, 400) == ahead
+
+
+# -- sampling grid ---------------------------------------------------------------------------------
+def test_sampling_grid_and_steps_that_divide_it():
+    c = CascadeController()
+    assert c.on_grid(0.0) and c.on_grid(7 * TS) and not c.on_grid(7.5 * TS)
+    assert c.on_grid(7 * TS + 1e-12) and not c.on_grid(7 * TS + 1e-9)
+    for h in (TS, TS / 2, TS / 4):
+        c.check_step(0.0, h)
+    for h in (0.0, -TS, 3 * TS / 2, 2 * TS, float("nan")):
+        with pytest.raises(ValueError):
+            c.check_step(0.0, h)
+
+
+# -- sensor ----------------------------------------------------------------------------------------
+def test_sensor_noise_freeze_and_seed():
+    s = PositionSensor(SensorParams(noise_rms=2e-6, seed=3, freeze_start=0.5, freeze_duration=0.25))
+    s.reset(1e-3, 0.0)
+    assert s.x_out == 1e-3
+    xs = []
+    h = 2e-4
+    t1 = (np.arange(4000) + 1) * h
+    for k in range(4000):
+        s.step(1e-3, k * h, h)
+        xs.append(s.x_out)
+    xs = np.array(xs)
+    live = xs[t1 < 0.5 - h / 2]
+    assert np.std(live) == pytest.approx(2e-6, rel=0.1) and np.mean(live) == pytest.approx(1e-3, abs=2e-7)
+    frozen = xs[(t1 >= 0.5 + h / 2) & (t1 < 0.75 - h / 2)]
+    assert len(frozen) > 1000
+    assert np.ptp(frozen) == 0.0                          # held while frozen
+    assert np.ptp(xs[-100:]) > 0                          # and live again after
+    twin = PositionSensor(SensorParams(noise_rms=2e-6, seed=3))
+    twin.step(1e-3, 0.0, h)
+    assert twin.x_out == xs[0]
+    quiet = PositionSensor()
+    quiet.step(2e-3, 0.0, 1e-4)
+    assert quiet.x_out == 2e-3
+
+
+# -- right-hand sides against the exact steps --------------------------------------------------
+def test_right_hand_sides_are_the_stepped_dynamics():
+    h = 1e-9
+    sv = ServoValve()
+    sv.reset(30e-6, 1.0)
+    sv.x, sv.v = 2.9e-5, 0.02
+    x0, v0 = sv.x, sv.v
+    dx, dv = sv.rhs(x0, v0, 31e-6, 1.5)
+    sv.step(31e-6, 1.5, h)
+    assert ((sv.x - x0) / h, (sv.v - v0) / h) == pytest.approx((dx, dv), rel=1e-4)
+
+    hy = HydraulicPlant(HydraulicParams(F_gas_peak=0.0))
+    hy.reset(0.35e-3)
+    hy.seated, hy.x_v, hy.v, hy.pressure = False, 1e-3, 1.0, 30e5
+    s0 = (hy.pressure, hy.v, hy.x_v)
+    d = hy.rhs(hy.pressure, hy.v, hy.x_v, 0.35e-3, 0.0, 0.0)
+    hy.step(0.35e-3, 0.0, h)
+    assert tuple((b - a) / h for a, b in zip(s0, (hy.pressure, hy.v, hy.x_v))) == pytest.approx(tuple(d), rel=1e-4)
+
+    pz = PiezoElectrical()
+    pz.reset(60.0)
+    V_a0, V_z0 = pz.V_a, pz.V_z
+    dVa, dVz = pz.rhs(V_a0, V_z0, 90.0)
+    h = 1e-12                                       # the I-layer's conducting region is stiff
+    pz.step(90.0, pz.F_prev, h)
+    assert ((pz.V_a - V_a0) / h, (pz.V_z - V_z0) / h) == pytest.approx((dVa, dVz), rel=1e-3)
+
+
+def test_servo_natural_frequency_is_2_58_khz():
+    wn, zeta = ServoValve().natural_frequency()
+    p = ServoValveParams()
+    assert wn / (2 * math.pi) == pytest.approx(2580.0, rel=0.01)
+    assert wn == pytest.approx(math.sqrt(p.c_n / p.a_n)) and zeta == pytest.approx(p.b_n / (2 * math.sqrt(p.a_n * p.c_n)))
+
+
+# -- gas force, lift profile, records ----------------------------------------------------------
+def test_gas_force_scalar_and_array_agree():
+    xs = np.array([-1e-3, 0.0, 0.5e-3, 1e-3, 8e-3])
+    want = [700.0, 700.0, 700.0 * math.exp(-0.5), 700.0 * math.exp(-1.0), 700.0 * math.exp(-8.0)]
+    assert gas_force_array(700.0, 1e-3, xs) == pytest.approx(want, rel=1e-12)
+    assert [gas_force(700.0, 1e-3, x) for x in xs] == pytest.approx(want, rel=1e-12)
+
+
+def test_lift_profile_crank_angle_and_timing():
+    lp = LiftProfile(LiftProfileParams(rpm=6000.0))
+    assert lp.cycle_time == pytest.approx(0.02)
+    assert lp.crank_angle(0.01) == pytest.approx(360.0)
+    assert lp.crank_angle(0.025) == pytest.approx(180.0)
+    p = LiftProfileParams(rpm=6000.0)
+    assert lp.event_start == pytest.approx(p.opening_angle / 36000.0)
+    x, v, a, j, crank = lp.evaluate(lp.event_start + lp.T / 2)
+    assert x == pytest.approx(p.lift) and v == pytest.approx(0.0, abs=1e-9)
+
+
+def test_hold_point_by_hand():
+    """x_SK = 0.33 mm - 7.5 um; x_p = x_SK / 10; dx_p = c_n x_p / K_x with c_n = 5.1e7 + 1e6 +
+    2e4 * 10^2 = 5.4e7 N/m; V_in = dx_p / D_x + V_h."""
+    h = hold_point()
+    x_sk = 0.33e-3 - 7.5e-6
+    dx_p = 5.4e7 * x_sk / 10 / 5.1e7
+    assert h["x_sk"] == pytest.approx(x_sk, rel=1e-12) and h["x_p"] == pytest.approx(x_sk / 10, rel=1e-12)
+    assert h["dx_p"] == pytest.approx(dx_p, rel=1e-12)
+    assert h["V_in"] == pytest.approx(dx_p / (70e-6 / 150.0) + 10.0, rel=1e-12)
+    assert hold_point(hold_opening=0.0)["x_sk"] == pytest.approx(0.33e-3)
+
+
+def test_records_describe_their_fields_and_take_overrides():
+    rows = {r["name"]: r for r in describe(HydraulicParams)}
+    assert rows["p_S"] == dict(name="p_S", default=200e5, unit="Pa", min=0, max=1e9, description="supply pressure",
+                               source="estimate", kind="real")
+    assert rows["gas_seed"]["kind"] == "int" and rows["F_gas_peak"]["source"] == "paper"
+    hp = with_overrides(HydraulicParams(), {"p_S": 150e5})
+    assert hp.p_S == 150e5 and hp.C_d == HydraulicParams().C_d
+    with pytest.raises(ParameterError, match="unknown parameter.*nope.*known:"):
+        with_overrides(HydraulicParams(), {"nope": 1.0})
+    # an open lower bound refuses the bound itself, a closed one takes it
+    with pytest.raises(ParameterError, match=r"C_z = 0.*\(0, "):
+        PiezoElectricalParams(C_z=0.0)
+    assert HydraulicParams(F_gas_peak=0.0).F_gas_peak == 0.0
+    with pytest.raises(ParameterError, match=r"F_gas_peak = -1.*\[0, 100000\]"):
+        HydraulicParams(F_gas_peak=-1.0)
+    with pytest.raises(ParameterError, match="must be an integer"):
+        HydraulicParams(gas_seed=1.5)
+    assert HydraulicParams(gas_seed=3.0).gas_seed == 3
