@@ -1,6 +1,7 @@
 """A tiny sweep on a local Dask cluster of worker processes."""
 
 import csv
+import os
 
 import pytest
 
@@ -46,3 +47,65 @@ def test_random_plants_on_a_local_cluster_in_order_and_quietly(fmu_dir, tmp_path
     assert [r["hydraulic.C_d"] for r in rows] == [p["hydraulic.C_d"] for p in plants]
     assert all(r["status"] == "complete" and r["max_position_error_rel"] < 0.03 for r in rows)
     assert not [r for r in caplog.records if r.name.startswith("distributed") and r.levelno < logging.WARNING]
+
+
+def test_a_separate_worker_runs_points_from_shipped_fmus(fmu_dir, tmp_path):
+    """A scheduler and a worker started as their own processes (``dask scheduler``, ``dask
+    worker``), the worker in a folder of its own; the FMUs reach it as bytes and the folder they
+    came from is gone before the sweep starts."""
+    import shutil
+    import subprocess
+    import sys
+    import time
+
+    from camless_fmu.cosim.sweep import SweepError, fmu_bundle, run_points, versions
+
+    src = tmp_path / "fmus"
+    shutil.copytree(fmu_dir, src)
+    bundle = fmu_bundle(src)
+    shutil.rmtree(src)                        # nothing on disk for anyone to find
+    port = 8786 + (os.getpid() % 500)
+    wdir = tmp_path / "worker"
+    wdir.mkdir()
+    cache = tmp_path / "cache"
+    env = {**os.environ, "TMPDIR": str(cache)}
+    cache.mkdir()
+    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--port", str(port),
+                              "--dashboard-address", ":0"], cwd=wdir, env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
+                               "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
+                               "--preload", "camless_fmu.cosim.worker_path"], cwd=wdir, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        from dask.distributed import Client
+
+        deadline = time.time() + 60
+        while True:
+            try:
+                with Client(f"tcp://127.0.0.1:{port}", timeout=5) as c:
+                    if c.scheduler_info()["workers"]:
+                        break
+            except OSError:
+                pass
+            assert time.time() < deadline, "the scheduler or the worker did not start"
+            time.sleep(0.5)
+        rows = run_points([{"lift.rpm": 8000.0}, {"lift.rpm": 7000.0}], tmp_path / "out",
+                          scheduler=f"tcp://127.0.0.1:{port}", progress=False, bundle=bundle)
+        assert [r["status"] for r in rows] == ["complete", "complete"], rows
+        assert all(r["max_position_error_rel"] < 0.005 for r in rows)
+        unpacked = list((cache / "camless-fmu-cache").iterdir())
+        assert [p.name for p in unpacked] == [bundle[1]]          # once, by content hash
+        assert sorted(p.name for p in unpacked[0].glob("*.fmu")) == sorted(bundle[0])
+        # a worker with other versions than the client is named, with what differs
+        from camless_fmu.cosim.sweep import check_workers
+
+        with Client(f"tcp://127.0.0.1:{port}") as c:
+            assert check_workers(c) == 1
+            with pytest.raises(SweepError, match=r"tcp://127\.0\.0\.1:\d+: pythonfmu \S+ \(here 0\.0\.1\)"):
+                check_workers(c, mine={**versions(), "pythonfmu": "0.0.1"})
+    finally:
+        worker.terminate()
+        sched.terminate()
+        worker.wait(30)
+        sched.wait(30)

@@ -203,7 +203,12 @@ def cmd_sweep(a):
                      progress=not a.no_progress, verbose=a.verbose, cycles=a.cycles, scheme=a.scheme,
                      controller=a.controller)
     failed = [r for r in rows if r.get("status") != "complete"]
+    tp = getattr(run_sweep, "last_throughput", None) or {}
     print(f"{len(rows)} points, {len(failed)} failed; table {Path(a.out) / 'sweep.csv'}")
+    if tp.get("cycles_per_second_per_worker"):
+        print(f"{tp['workers']} workers: {tp['cycles_per_second_per_worker']:.2f} engine cycles per second per worker, "
+              f"{tp['wall_time']:.1f} s for the points after {tp['startup_time']:.1f} s to start the cluster "
+              "and ship the FMUs")
     for r in failed:
         print(f"  failed: {r}")
     return 0
