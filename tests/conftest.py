@@ -3,13 +3,21 @@
 import os
 import sys
 
-import pytest
+if "MUTANT_UNDER_TEST" in os.environ:
+    # a mutation run (tools/mutation.sh) runs the tests in mutmut's copy of the project: import
+    # camless_fmu from that copy, not from the editable install
+    sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
+    sys.path.insert(0, os.path.abspath("src"))
+    for _name in [m for m in sys.modules if m == "camless_fmu" or m.startswith("camless_fmu.")]:
+        del sys.modules[_name]
 
-from camless_fmu.fmi.build import ensure_fmus
+import pytest
 
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
+    from camless_fmu.fmi.build import ensure_fmus
+
     d = tmp_path_factory.mktemp("fmus")
     ensure_fmus(d)
     return d
@@ -130,7 +138,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
-    if "status" in _EXIT and not os.environ.get("CAMLESS_FINALIZE"):
+    if "status" in _EXIT and not (os.environ.get("CAMLESS_FINALIZE") or "MUTANT_UNDER_TEST" in os.environ):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_EXIT["status"])

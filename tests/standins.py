@@ -93,3 +93,53 @@ class PythonSlave(SlaveBase):
         import pickle
 
         self.set_state(pickle.loads(blob))
+
+
+def spec_slave(name: str, spec):
+    """A stand-in that runs an FMU's core through its spec (``camless_fmu.fmi.registry.SPECS``):
+    the FMU's ports, parameters, initialization and step, without pythonfmu. The master runs a
+    system of these in any scheme, fast and without building FMUs."""
+
+    class SpecSlave(PythonSlave):
+        inputs = {p.name: p.unit for p in spec.inputs}
+        outputs = {p.name: p.unit for p in spec.outputs}
+        out_deps = {p.name: [] for p in spec.outputs}
+        init_deps = {p.name: list(p.init_depends) for p in spec.outputs}
+
+        def _init_core(self):
+            recs = {}
+            for prefix, rec in spec.params:
+                kw = {k[len(prefix):]: v for k, v in self.params.items()
+                      if k.startswith(prefix) and (prefix or "." not in k)}
+                recs[prefix] = rec(**kw)
+            self.core = spec.create(recs)
+            spec.initialize(self.core, [self.u[p.name] for p in spec.inputs], 0.0)
+            self.y.update(dict(zip(self.outputs, spec.read(self.core))))
+
+        def enter_init(self):
+            self._phase_init = True
+
+        def exit_init(self):
+            self._init_core()
+            self._phase_init = False
+
+        def set_inputs(self, values):
+            for k, v in zip(self._bin, values):
+                self.u[k] = v
+
+        def get_outputs(self):
+            if self._phase_init:
+                self._init_core()
+            return [self.y[k] for k in self._bout]
+
+        def get_output_values(self, names):
+            if self._phase_init:
+                self._init_core()
+            return [self.y[k] for k in names]
+
+        def step(self, t, h, u):
+            return dict(zip(self.outputs, spec.step(self.core, [u[p.name] for p in spec.inputs], t, h)))
+
+    s = SpecSlave(name)
+    s._phase_init = True
+    return s

@@ -173,18 +173,19 @@ def _monte_carlo(fmu_dir, out: Path, n: int, workers: int) -> tuple[str, dict]:
         land = np.where(np.array([bool(r.get("landed")) for r in res]), land, np.inf)
         e_ok, l_ok = err[np.isfinite(err)], land[~np.isnan(land)]
         e_free = err[np.isfinite(err) & ~sat]
+        pct = lambda a, q: float(np.percentile(a, q, method="inverted_cdf"))  # noqa: E731 - an order statistic
         stats = dict(n=n, failed=failed, not_landed=not_landed,
-                     error_p50=float(np.percentile(e_ok, 50)), error_p95=float(np.percentile(e_ok, 95)),
-                     error_max=float(e_ok.max()), landing_p50=float(np.percentile(l_ok, 50)),
-                     landing_p95=float(np.percentile(l_ok, 95)), landing_max=float(l_ok.max()),
-                     saturated=int(sat.sum()), error_p95_unsaturated=float(np.percentile(e_free, 95)),
+                     error_p50=pct(e_ok, 50), error_p95=pct(e_ok, 95), error_max=float(e_ok.max()),
+                     landing_p50=pct(l_ok, 50), landing_p95=pct(l_ok, 95), landing_max=float(l_ok.max()),
+                     saturated=int(sat.sum()), error_p95_unsaturated=pct(e_free, 95),
                      errors=[x if np.isfinite(x) else None for x in err.tolist()],
                      landings=[x if np.isfinite(x) else None for x in land.tolist()])
         worst = int(np.nanargmax(err))
         stats["worst_plant"] = plants[worst]
         data[scheme] = stats
         rows.append([scheme, n, f"{stats['error_p50']:.2f}", f"{stats['error_p95']:.2f}", f"{stats['error_max']:.2f}",
-                     f"{stats['landing_p50']:.3f}", f"{stats['landing_p95']:.3f}", f"{stats['landing_max']:.3f}",
+                     *(f"{v:.3f}" if np.isfinite(v) else "not landed"
+                       for v in (stats["landing_p50"], stats["landing_p95"], stats["landing_max"])),
                      failed, not_landed, stats["saturated"], f"{stats['error_p95_unsaturated']:.2f}"])
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     for scheme, st in data.items():
