@@ -259,3 +259,92 @@ def test_records_describe_their_fields_and_take_overrides():
     with pytest.raises(ParameterError, match="must be an integer"):
         HydraulicParams(gas_seed=1.5)
     assert HydraulicParams(gas_seed=3.0).gas_seed == 3
+
+
+def test_a_saved_controller_state_is_a_snapshot():
+    """Saved, then driven on with the loop delays of Jacobi (so the histories matter): the saved
+    state does not move, and two restores from it continue alike."""
+    import copy
+
+    def drive(c, k0, n):
+        out = []
+        prof = LiftProfile(LiftProfileParams())
+        for k in range(k0, k0 + n):
+            t = k * TS
+            x, v, a, _, _ = prof.evaluate(t)
+            out.append(c.sample(x, v, a, 0.99 * x, 0.99 * v, 32e-6 + 1e-7 * (k % 7), 1e-4, t=t, t_ref=t,
+                                t_x_sk=t - 3 * TS, t_x_v=t - 4 * TS))
+        return out
+
+    for make in (CascadeController, PIDCascadeController):
+        a = make()
+        drive(a, 0, 180)
+        saved = a.get_state()
+        frozen = copy.deepcopy(saved)
+        ahead = drive(a, 180, 200)
+        assert saved == frozen
+        b, c = make(), make()
+        b.set_state(saved)
+        assert drive(b, 180, 200) == ahead
+        c.set_state(saved)
+        assert drive(c, 180, 200) == ahead
+
+
+def test_preisach_state_round_trip():
+    p = PiezoElectricalParams(hysteresis_model=1)
+    a = PiezoElectrical(p)
+    a.reset(20.0)
+    for k in range(300):
+        a.step(20.0 + 100.0 * abs(math.sin(k / 40.0)), 0.0, TS)
+    saved = a.get_state()
+    ahead = []
+    for k in range(200):
+        a.step(60.0 + 50.0 * math.sin(k / 13.0), 0.0, TS)
+        ahead.append((a.dx_p, a.V_z))
+    b = PiezoElectrical(p)
+    b.set_state(saved)
+    assert [(b.step(60.0 + 50.0 * math.sin(k / 13.0), 0.0, TS), (b.dx_p, b.V_z))[1] for k in range(200)] == ahead
+
+
+def test_sensor_reading_is_the_truth_plus_the_seeded_draw():
+    s = PositionSensor(SensorParams(noise_rms=3e-6, seed=11, freeze_start=0.001, freeze_duration=0.001))
+    assert s.x_out == 0.0
+    ref = np.random.Generator(np.random.PCG64(11))
+    h = 1e-4
+    for k in range(30):
+        t = k * h
+        s.step(1e-3 + k * 1e-6, t, h)
+        t1 = t + h
+        if 0.001 <= t1 + 1e-15 and t1 < 0.002 - 1e-15:
+            continue
+        assert s.x_out == 1e-3 + k * 1e-6 + float(ref.normal(0.0, 3e-6)), k
+    frozen = PositionSensor(SensorParams(noise_rms=0.0, freeze_start=0.001, freeze_duration=0.001))
+    frozen.reset(5e-3, 0.0)
+    frozen.step(7e-3, 0.0009, 0.0001)          # the step that ends at the freeze start: frozen
+    assert frozen.x_out == 5e-3
+    frozen.step(7e-3, 0.0019, 0.0001)          # the step that ends at its end: live again
+    assert frozen.x_out == 7e-3
+    twin = PositionSensor()
+    twin.set_state({"x_out": 4e-3, "rng": twin.rng.bit_generator.state})
+    assert twin.x_out == 4e-3 and isinstance(twin.x_out, float)
+
+
+def test_step_errors_name_the_step_and_the_sampling_time():
+    c = CascadeController()
+    with pytest.raises(ValueError, match=r"communication step 0\.0 s must be positive and finite"):
+        c.check_step(0.0, 0.0)
+    with pytest.raises(ValueError, match=r"communication step 3e-05 s does not divide the sampling time "
+                                         r"Ts = 2e-05 s; the controller can only run with steps Ts/n"):
+        c.check_step(0.0, 30e-6)
+
+
+def test_hydraulic_state_carries_seat_and_gas():
+    hy = HydraulicPlant()
+    st = hy.get_state()
+    assert st["seated"] is True and st["gas_armed"] is True and st["landings"] == 0
+    hy.step(0.4e-3, 0.0, 2e-3)                 # lifts off
+    st = hy.get_state()
+    assert st["seated"] is False and st["x_v"] > 0
+    twin = HydraulicPlant()
+    twin.set_state(st)
+    assert (twin.seated, twin.x_v, twin.pressure) == (False, st["x_v"], st["pressure"])

@@ -102,6 +102,7 @@ class AffineFlow:
         self.A = np.array(A, dtype=float)
         self.n = self.A.shape[0]
         self._cached = self._make_cache()
+        self._last_h, self._last = None, None
         # Eigen-decomposition for steps of arbitrary length (event location): A = V diag(l) V^-1.
         # Used when V is well conditioned; defective or nearly defective matrices use expm.
         lam, V = np.linalg.eig(self.A)
@@ -137,9 +138,26 @@ class AffineFlow:
         return self._cached(float(h))
 
     def step(self, x, w, h: float):
-        """State after ``h`` seconds from ``x`` with constant forcing ``w`` (tuples of floats)."""
-        Phi, Gam = self._cached(float(h))
+        """State after ``h`` seconds from ``x`` with constant forcing ``w`` (tuples of floats).
+
+        ``Phi x + Gamma w``, summed left to right; for two and three states unrolled in the same
+        order (the same bits), with the matrices of the last step length kept at hand.
+        """
+        if h != self._last_h:
+            self._last_h, self._last = h, self._cached(float(h))
+        Phi, Gam = self._last
         n = self.n
+        if n == 2:
+            (a, b), (c, d) = Phi
+            (e, f), (g, k) = Gam
+            x0, x1 = x
+            w0, w1 = w
+            return (a * x0 + b * x1 + (e * w0 + f * w1), c * x0 + d * x1 + (g * w0 + k * w1))
+        if n == 3:
+            x0, x1, x2 = x
+            w0, w1, w2 = w
+            return tuple(P[0] * x0 + P[1] * x1 + P[2] * x2 + (G[0] * w0 + G[1] * w1 + G[2] * w2)
+                         for P, G in zip(Phi, Gam))
         return tuple(
             sum(Phi[i][j] * x[j] for j in range(n)) + sum(Gam[i][j] * w[j] for j in range(n))
             for i in range(n)

@@ -50,7 +50,9 @@ class Sampled:
         self.v_prev = None
 
     def get_state(self) -> dict:
-        return {k: getattr(self, k) for k in self._STATE}
+        """A snapshot: the histories are copied, so the state saved does not move on with the
+        controller."""
+        return {k: (list(v) if isinstance(v, list) else v) for k in self._STATE for v in [getattr(self, k)]}
 
     def set_state(self, s: dict):
         for k in self._STATE:
