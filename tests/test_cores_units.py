@@ -348,3 +348,62 @@ def test_hydraulic_state_carries_seat_and_gas():
     twin = HydraulicPlant()
     twin.set_state(st)
     assert (twin.seated, twin.x_v, twin.pressure) == (False, st["x_v"], st["pressure"])
+
+
+@pytest.mark.parametrize("F_ext", [0.0, 150.0, -150.0])
+def test_lift_off_inside_a_step_by_hand(F_ext):
+    """Seated, the pressure rises as p_inf + (p0 - p_inf) e^(-t/T_H); the valve leaves the seat
+    when A_AK p + F_ext reaches the gas force, at t_c = -T_H ln((p_lift - p_inf)/(p0 - p_inf)),
+    and flies freely for the rest of the step."""
+    p = HydraulicParams()
+    hy = HydraulicPlant(p)
+    hy.reset(p.x_sk_null - 7.5e-6)                  # held shut: the hold pressure
+    p0 = hy.pressure
+    x_sk = p.x_sk_null + 40e-6
+    p_inf = p.V_H * p.K_q * 40e-6
+    p_lift = (p.F_gas_peak - F_ext) / p.A_AK
+    t_c = -p.T_H * math.log((p_lift - p_inf) / (p0 - p_inf))
+    h = 1.5 * t_c
+    hy.step(x_sk, F_ext, h)
+    assert not hy.seated and hy.x_v > 0.0
+    free = HydraulicPlant(p)
+    free.seated, free.x_v, free.v, free.pressure = False, 0.0, 0.0, p_lift
+    free.step(x_sk, F_ext, h - t_c)
+    assert (hy.x_v, hy.v, hy.pressure) == pytest.approx((free.x_v, free.v, free.pressure), rel=1e-6)
+    # and a step that ends before t_c stays seated at the rising pressure
+    hy2 = HydraulicPlant(p)
+    hy2.reset(p.x_sk_null - 7.5e-6)
+    hy2.step(x_sk, F_ext, 0.5 * t_c)
+    assert hy2.seated and hy2.pressure == pytest.approx(p_inf + (p0 - p_inf) * math.exp(-0.5 * t_c / p.T_H), rel=1e-12)
+
+
+def test_a_pressure_already_above_the_load_lifts_at_once():
+    p = HydraulicParams(F_gas_peak=0.0)
+    hy = HydraulicPlant(p)
+    hy.reset(p.x_sk_null)
+    hy.pressure = 1e5                               # 11 N against no load
+    hy.step(p.x_sk_null, 0.0, TS)
+    assert not hy.seated and hy.v > 0.0
+    hy = HydraulicPlant(p)
+    hy.reset(p.x_sk_null)
+    hy.pressure = 0.0                               # exactly balanced: stays
+    hy.step(p.x_sk_null, 0.0, TS)
+    assert hy.seated
+
+
+def test_lift_profile_derivatives_are_consistent():
+    lp = LiftProfile(LiftProfileParams())
+    t0, T = lp.event_start, lp.T
+    for frac in (0.1, 0.25, 0.4, 0.6, 0.9):
+        t = t0 + frac * T
+        d = 1e-8
+        x, v, a, j, _ = lp.evaluate(t)
+        xp, vp, ap, _, _ = lp.evaluate(t + d)
+        xm, vm, am, _, _ = lp.evaluate(t - d)
+        assert v == pytest.approx((xp - xm) / (2 * d), rel=1e-5, abs=1e-9)
+        assert a == pytest.approx((vp - vm) / (2 * d), rel=1e-5, abs=1e-6)
+        assert j == pytest.approx((ap - am) / (2 * d), rel=1e-4, abs=1e-2)
+    u = 4 * 0.25 * 0.75
+    assert lp.evaluate(t0 + 0.25 * T)[0] == pytest.approx(8e-3 * u ** 3, rel=1e-12)
+    assert lp.evaluate(t0 - 1e-5)[:4] == (0.0, 0.0, 0.0, 0.0)
+    assert lp.evaluate(t0 + 1.01 * T)[:4] == (0.0, 0.0, 0.0, 0.0)
