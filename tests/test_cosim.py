@@ -318,3 +318,17 @@ def test_every_report_has_its_place_in_the_documents():
 
     for name in REPORT_NAMES:
         assert f"<!-- begin: camless-fmu report {name} -->" in docs, name
+
+
+def test_one_physical_quantity_two_fmus_one_value(fmu_dir):
+    """The stack stiffness is a parameter of the piezo stage (coupling) and of the servo valve
+    (mechanics); a system that gives them two values is refused with both named."""
+    from camless_fmu.cosim.system import SystemError_, default_system, validate_system
+
+    s = default_system(fmu_dir)
+    validate_system(s)
+    s.component("servo").parameters["K_x"] = 6e7
+    with pytest.raises(SystemError_, match=r"stiffness of the piezo stack.*piezo\.K_x = 5\.1e\+07, servo\.K_x = 6e\+07"):
+        validate_system(s)
+    s.component("piezo").parameters["K_x"] = 6e7
+    validate_system(s)

@@ -169,6 +169,28 @@ def auto_connect(comps, ports) -> list:
     return conns
 
 
+#: one physical quantity that two FMUs each need as a parameter (each must also work alone):
+#: name -> [(model name, parameter)]; a system must give them one value
+SHARED_QUANTITIES = {
+    "stiffness of the piezo stack": [("PiezoElectrical", "K_x"), ("MechanicalServoValve", "K_x")],
+}
+
+
+def _check_shared(system: System, ports: dict):
+    for quantity, members in SHARED_QUANTITIES.items():
+        values = []
+        for c in system.components:
+            model = ports[c.name].get("model_name")
+            for m, pname in members:
+                if model == m and pname in ports[c.name]["parameters"]:
+                    start = ports[c.name]["parameters"][pname][2]
+                    values.append((f"{c.name}.{pname}", float(c.parameters.get(pname, start))))
+        if len({v for _, v in values}) > 1:
+            listed = ", ".join(f"{n} = {v:g}" for n, v in values)
+            raise SystemError_(f"system {system.name!r}: the {quantity} is one quantity but {listed}; "
+                               f"give them the same value")
+
+
 def validate_system(system: System, ports: dict | None = None) -> dict:
     """Check components, ports, causality, units and parameter names; returns the ports per component."""
     names = [c.name for c in system.components]
@@ -187,6 +209,7 @@ def validate_system(system: System, ports: dict | None = None) -> dict:
                 raise SystemError_(f"component {c.name}: FMU {Path(c.source).name} has no parameter {pname!r}")
             if isinstance(value, float) and not math.isfinite(value):
                 raise SystemError_(f"component {c.name}: parameter {pname} = {value!r} is not finite")
+    _check_shared(system, ports)
     return ports
 
 
