@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Mutation testing of the physics layer (the cores, the controllers, the parameter records)
+# against the FMU-free tests listed in pyproject.toml [tool.mutmut]. Not part of CI: about half
+# an hour on two cores. Writes docs/mutation.md (score, survivors per function) from the run.
+#
+#   bash tools/mutation.sh            # full run
+#   JOBS=4 bash tools/mutation.sh     # more workers
+set -euo pipefail
+cd "$(dirname "$0")/.."
+python3 -m pip install --quiet "mutmut==3.3.1"
+rm -rf mutants
+mutmut run --max-children "${JOBS:-2}" || true
+python3 tools/mutation_report.py > docs/mutation-results.md
+echo "wrote docs/mutation-results.md"
