@@ -39,8 +39,12 @@ of Fig. 7 with the force terms (eq. 55 extended)::
 
     a_m a_v' + b_m a_v + c_m v_v = d_m Q_th - V_M (F_gas + T_H dF_gas/dt)
 
-so A and B of the law come from (a_m, b_m, c_m, d_m) of eqs. (50)-(53) and the modelled gas force
-is fed forward. The acceleration a_v is the backward difference of the measured velocity (or,
+so A and B of the law come from (a_m, b_m, c_m, d_m) of eqs. (50)-(53); a modelled gas force is
+fed forward only with ``gas_feedforward`` (off by default). What the plant has that the model
+has not (a wrong flow gain, leakage, the gas load) is one lumped flow d, estimated by the
+disturbance observer and subtracted from the commanded flow; the load that holds the seated valve
+is found at lift-off, after a charge of the chamber that follows the reference (docs/model.md
+5.8-5.10). The acceleration a_v is the backward difference of the measured velocity (or,
 optionally, from an observer of (v, p) on the same model). The inversion block gives the servo
 and piezo references; only the feed-forward part of the flow (the law along the reference) is
 differenced for the inner reference's velocity and acceleration. Dwell (reference at rest, valve
@@ -50,8 +54,6 @@ eq. (37). See docs/model.md, section 5, for the derivation and the deviations fr
 """
 
 from __future__ import annotations
-
-import math
 
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
