@@ -135,15 +135,17 @@ def _case(name, cycles, fmu_dir):
 
 
 def _bare(system, conns, n):
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+
+    from camless_fmu.cosim.slaves import extracted
 
     t_setup = time.perf_counter()
     order = [c.name for c in system.components]
     fmus, md = {}, {}
     for c in system.components:
         md[c.name] = read_model_description(c.source)
-        f = FMU2Slave(guid=md[c.name].guid, unzipDirectory=extract(c.source),
+        f = FMU2Slave(guid=md[c.name].guid, unzipDirectory=extracted(c.source),
                       modelIdentifier=md[c.name].coSimulation.modelIdentifier, instanceName=c.name)
         f.instantiate()
         f.setupExperiment(startTime=0.0)
@@ -185,6 +187,9 @@ def _child(name, cycles, fmu_dir):
     wall, n, loop = _case(name, cycles, fmu_dir)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     print(json.dumps(dict(case=name, wall=wall, loop=loop, steps=n, peak_rss=peak)), flush=True)
+    from camless_fmu.cosim.slaves import remove_extracted
+
+    remove_extracted()
     os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes
 
 

@@ -26,13 +26,14 @@ CASES = {  # FMU: (input, value, outputs)
     "CascadeController": ("x_v_ref", 1e-3, ["V_in"]),
 }
 FMPY_SCRIPT = """
-import sys
+import shutil, sys
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 path, inp, value = sys.argv[1], sys.argv[2], float(sys.argv[3])
+unzip = extract(path)
 md = read_model_description(path)
 vr = {v.name: v.valueReference for v in md.modelVariables}
-f = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+f = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
               instanceName="x")
 f.instantiate()
 f.setupExperiment(startTime=0.0)
@@ -44,6 +45,7 @@ for k in range(100):
     f.doStep(k * 20e-6, 20e-6)
 f.terminate()
 f.freeInstance()
+shutil.rmtree(unzip)
 """
 
 

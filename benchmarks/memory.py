@@ -24,6 +24,9 @@ def child(cycles, fmus):
     m = Master.from_system(s)
     m.run(cycles * 750 * 20e-6, record=["hydraulic.x_v"], record_every=750)
     print(json.dumps(dict(cycles=cycles, peak_rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)), flush=True)
+    from camless_fmu.cosim.slaves import remove_extracted
+
+    remove_extracted()
     os._exit(0)
 
 

@@ -96,4 +96,7 @@ if __name__ == "__main__":
 
     main()
     sys.stdout.flush()
+    from camless_fmu.cosim.slaves import remove_extracted
+
+    remove_extracted()
     os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes

@@ -32,4 +32,7 @@ def main():
 
 if __name__ == "__main__":
     main()
+    from camless_fmu.cosim.slaves import remove_extracted
+
+    remove_extracted()
     os._exit(0)

@@ -47,13 +47,15 @@ class FmuRunner:
     """Minimal fmpy driver for component tests: set inputs, step, read outputs."""
 
     def __init__(self, path, params=None, name="inst", start=0.0):
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Slave
+
+        from camless_fmu.cosim.slaves import extracted
 
         self.md = read_model_description(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
-        self.dir = extract(path)
+        self.dir = extracted(path)
         self.messages = []
 
         from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -139,6 +141,9 @@ def pytest_sessionfinish(session, exitstatus):
 
 def pytest_unconfigure(config):
     if "status" in _EXIT and not (os.environ.get("CAMLESS_FINALIZE") or "MUTANT_UNDER_TEST" in os.environ):
+        from camless_fmu.cosim.slaves import remove_extracted
+
+        remove_extracted()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_EXIT["status"])

@@ -81,12 +81,14 @@ def importer(tmp_path_factory):
 
 
 def _fmpy_reference(path, inp, value, outs, n, h):
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi2 import FMU2Slave
+
+    from camless_fmu.cosim.slaves import extracted
 
     md = read_model_description(path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extracted(path), modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName="ref")
     f.instantiate()
     f.setupExperiment(startTime=0.0)
@@ -238,7 +240,7 @@ def test_fmpy_script_exits_cleanly(fmu_dir, tmp_path):
         "from fmpy import extract, read_model_description\n"
         "from fmpy.fmi2 import FMU2Slave\n"
         "md = read_model_description(sys.argv[1])\n"
-        "f = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]),\n"
+        "f = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1], unzipdir=sys.argv[2]),\n"
         "              modelIdentifier=md.coSimulation.modelIdentifier, instanceName='x')\n"
         "f.instantiate(); f.setupExperiment(startTime=0.0)\n"
         "f.enterInitializationMode(); f.exitInitializationMode()\n"
@@ -246,7 +248,37 @@ def test_fmpy_script_exits_cleanly(fmu_dir, tmp_path):
         "    f.doStep(k * 20e-6, 20e-6)\n"
         "f.terminate(); f.freeInstance()\n")
     for name in ("PiezoElectrical", "CascadeController"):
-        for _ in range(3):
-            p = subprocess.run([sys.executable, str(script), str(fmu_dir / f"{name}.fmu")],
+        for k in range(3):
+            unzip = tmp_path / f"{name}-{k}"
+            p = subprocess.run([sys.executable, str(script), str(fmu_dir / f"{name}.fmu"), str(unzip)],
                                capture_output=True, text=True, timeout=120)
             assert p.returncode == 0, (name, p.returncode, p.stderr[-500:])
+
+
+def test_the_master_unpacks_each_fmu_once_and_leaves_nothing_behind(fmu_dir, tmp_path):
+    """Every slave of one FMU shares one unpacked folder; the folders go when the process ends,
+    whether it returns from the interpreter or leaves through the console script's os._exit."""
+    from camless_fmu.cosim.slaves import FmuSlave, extracted
+
+    a = FmuSlave("a", fmu_dir / "PiezoElectrical.fmu")
+    b = FmuSlave("b", fmu_dir / "PiezoElectrical.fmu")
+    assert a.unzip_dir == b.unzip_dir == extracted(fmu_dir / "PiezoElectrical.fmu")
+    assert FmuSlave("c", fmu_dir / "ValveLiftProfile.fmu").unzip_dir != a.unzip_dir
+
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys\n"
+        "from camless_fmu.cosim.master import Master\n"
+        "from camless_fmu.cosim.system import default_system\n"
+        "for _ in range(3):\n"
+        "    r = Master.from_system(default_system(sys.argv[1])).run(1e-3)\n"
+        "print(r.status, flush=True)\n")
+    for i, cmd in enumerate([[sys.executable, str(script), str(fmu_dir)],
+                             [sys.executable, "-m", "camless_fmu.cli", "run", "--fmus", str(fmu_dir),
+                              "--cycles", "0.1", "--out", str(tmp_path / "out"), "--no-progress"]]):
+        tmp = tmp_path / f"tmp{i}"
+        tmp.mkdir()
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
+                           env=dict(os.environ, TMPDIR=str(tmp)))
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert list(tmp.iterdir()) == [], [x.name for x in tmp.iterdir()]

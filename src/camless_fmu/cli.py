@@ -379,6 +379,9 @@ def console():
     finalizes, which would turn a successful run into an abort. All output is flushed first.
     """
     rc = main()
+    from camless_fmu.cosim.slaves import remove_extracted
+
+    remove_extracted()
     logging.shutdown()
     sys.stdout.flush()
     sys.stderr.flush()

@@ -8,15 +8,20 @@ stand-ins of the same interface.
 
 from __future__ import annotations
 
+import atexit
 import collections
+import hashlib
 import logging
+import shutil
+import tempfile
+import threading
 from pathlib import Path
 
 
 from camless_fmu.cosim.result import STATUS, CoSimulationError, MasterError
 from camless_fmu.cosim.units import variable_unit as unit
 
-__all__ = ["SlaveBase", "FmuSlave", "FmuSlave3"]
+__all__ = ["SlaveBase", "FmuSlave", "FmuSlave3", "extracted", "process_temp_dir", "remove_extracted"]
 
 
 def _fmi_version(path) -> str | None:
@@ -34,6 +39,53 @@ def _fmi_version(path) -> str | None:
     return m.group(1) if m else None
 
 log = logging.getLogger("camless_fmu.cosim.slaves")
+
+_EXTRACTED: dict[str, str] = {}     # sha256 of an FMU file -> the folder it was unpacked into
+_TEMP_DIRS: list[str] = []          # other folders of this process, removed with them
+_EXTRACT_LOCK = threading.Lock()
+
+
+def remove_extracted() -> None:
+    """Remove the folders :func:`extracted` and :func:`process_temp_dir` made (registered to
+    run at exit; call it before ``os._exit``)."""
+    for d in [*_EXTRACTED.values(), *_TEMP_DIRS]:
+        shutil.rmtree(d, ignore_errors=True)
+    _EXTRACTED.clear()
+    _TEMP_DIRS.clear()
+
+
+def _register_exit() -> None:
+    if not (_EXTRACTED or _TEMP_DIRS):
+        atexit.register(remove_extracted)
+
+
+def process_temp_dir(prefix: str) -> str:
+    """A new temporary folder that lives as long as the process (removed at exit)."""
+    with _EXTRACT_LOCK:
+        _register_exit()
+        d = tempfile.mkdtemp(prefix=prefix)
+        _TEMP_DIRS.append(d)
+        return d
+
+
+def extracted(fmu_path) -> str:
+    """The folder an FMU file is unpacked into: once per process and content, removed at exit.
+
+    Every slave of the same FMU content shares the folder, as a native host shares one loaded
+    binary between the instances of an FMU (fmpy's ``dlopen`` of the same path returns the same
+    library). The folders are removed when the interpreter exits, so that runs, sweeps and test
+    sessions leave nothing behind in the temporary directory.
+    """
+    from fmpy import extract
+
+    digest = hashlib.sha256(Path(fmu_path).read_bytes()).hexdigest()
+    with _EXTRACT_LOCK:
+        d = _EXTRACTED.get(digest)
+        if d is None or not Path(d).is_dir():
+            _register_exit()
+            d = extract(str(fmu_path), unzipdir=tempfile.mkdtemp(prefix=f"camless-fmu-{digest[:12]}-"))
+            _EXTRACTED[digest] = d
+        return d
 
 
 class SlaveBase:
@@ -71,7 +123,7 @@ class FmuSlave(SlaveBase):
             raise MasterError(f"{name}: {self.path} is not a valid FMI 2.0 FMU: {type(e).__name__}: {e}") from None
         if self.md.coSimulation is None:
             raise MasterError(f"{name}: {self.path.name} does not support co-simulation")
-        self.unzip_dir = extract(str(self.path), unzipdir=unzip_dir)
+        self.unzip_dir = extract(str(self.path), unzipdir=unzip_dir) if unzip_dir else extracted(self.path)
         self._check_pythonfmu_resources()
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.inputs = {v.name: unit(v) for v in self.md.modelVariables if v.causality == "input"}

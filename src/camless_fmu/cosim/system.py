@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import logging
 import math
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -306,7 +305,8 @@ def write_ssp(system: System, path, ports: dict | None = None) -> Path:
 
 
 def read_ssp(path, extract_to=None) -> System:
-    """Read an .ssp: validated against the SSP schema by fmpy, FMUs extracted to ``extract_to``.
+    """Read an .ssp: validated against the SSP schema by fmpy, FMUs extracted to ``extract_to``
+    (by default a temporary folder removed when the process exits).
 
     Only flat systems of FMU components are supported (what this project writes); anything else
     is refused with a message.
@@ -324,7 +324,11 @@ def read_ssp(path, extract_to=None) -> System:
         raise SystemError_(f"system file {path} has no SystemStructure.ssd") from None
     except Exception as e:  # noqa: BLE001 - lxml/fmpy raise plain exceptions
         raise SystemError_(f"system file {path}: invalid SystemStructure.ssd: {e}") from None
-    dest = Path(extract_to or tempfile.mkdtemp(prefix="camless_ssp_"))
+    if extract_to is None:
+        from camless_fmu.cosim.slaves import process_temp_dir
+
+        extract_to = process_temp_dir("camless-ssp-")
+    dest = Path(extract_to)
     comps = []
     with zipfile.ZipFile(path) as z:
         for el in ssd.system.elements:
