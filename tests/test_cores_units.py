@@ -143,10 +143,10 @@ def test_sampling_grid_and_steps_that_divide_it():
     assert c.on_grid(0.0) and c.on_grid(7 * TS) and not c.on_grid(7.5 * TS)
     assert c.on_grid(7 * TS + 1e-12) and not c.on_grid(7 * TS + 1e-9)
     for h in (TS, TS / 2, TS / 4):
-        c.check_step(0.0, h)
+        c.check_step(h)
     for h in (0.0, -TS, 3 * TS / 2, 2 * TS, float("nan")):
         with pytest.raises(ValueError):
-            c.check_step(0.0, h)
+            c.check_step(h)
 
 
 # -- sensor ----------------------------------------------------------------------------------------
@@ -332,10 +332,10 @@ def test_sensor_reading_is_the_truth_plus_the_seeded_draw():
 def test_step_errors_name_the_step_and_the_sampling_time():
     c = CascadeController()
     with pytest.raises(ValueError, match=r"communication step 0\.0 s must be positive and finite"):
-        c.check_step(0.0, 0.0)
+        c.check_step(0.0)
     with pytest.raises(ValueError, match=r"communication step 3e-05 s does not divide the sampling time "
                                          r"Ts = 2e-05 s; the controller can only run with steps Ts/n"):
-        c.check_step(0.0, 30e-6)
+        c.check_step(30e-6)
 
 
 def test_hydraulic_state_carries_seat_and_gas():

@@ -62,7 +62,14 @@ class SpecSlaveCore:
         self._in_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "input"]
         self._out_vrs = [i for i, v in enumerate(self._vars) if v["causality"] == "output"]
         self._param_set = frozenset(self._param_vrs)
+        # inputs and outputs are contiguous blocks of value references (spec.variables())
+        self._in_lo, self._in_hi = len(self._param_vrs), len(self._param_vrs) + len(self._in_vrs)
+        self._out_lo, self._out_hi = self._in_hi, len(self._vars)
+        assert self._in_vrs == list(range(self._in_lo, self._in_hi))
+        assert self._out_vrs == list(range(self._out_lo, self._out_hi))
+        self._h_ok = None          # the last step size the core accepted
         self._real_set = frozenset(i for i, k in enumerate(self._kind) if k == "real")
+        self._real_inputs = frozenset(i for i in self._in_vrs if self._kind[i] == "real")
         self._int_set = frozenset(i for i, k in enumerate(self._kind) if k == "int")
         self._bool_set = frozenset(i for i, k in enumerate(self._kind) if k == "bool")
         self._core = None
@@ -109,12 +116,12 @@ class SpecSlaveCore:
 
     # -- value access ------------------------------------------------------------------------
     def _get_floats(self, vrs):
-        if self._phase == "init" and self._init_dirty:
+        if self._init_dirty and self._phase == "init":
             self._initialize_core()
         v = self._vals
         try:
-            return [float(v[i]) for i in vrs]
-        except (IndexError, TypeError, ValueError):
+            return [v[i] for i in vrs]
+        except (IndexError, TypeError):
             return self._bad_get(vrs, float("nan"))
 
     def _get_ints(self, vrs):
@@ -145,6 +152,12 @@ class SpecSlaveCore:
 
     def _set(self, vrs, values, allowed, cast):
         v = self._vals
+        if allowed is self._real_set and self._real_inputs.issuperset(vrs):
+            # the step path: Real inputs (pythonfmu hands over Python floats)
+            for vr, x in zip(vrs, values):
+                v[vr] = float(x)
+            self._init_dirty = True
+            return
         for vr, x in zip(vrs, values):
             if vr not in allowed:
                 self._log_error(f"value reference {vr} is not a variable of this type")
@@ -198,7 +211,10 @@ class SpecSlaveCore:
             if bad:
                 raise ParameterError(", ".join(f"input {n} = {x!r} at initialization" for n, x in bad))
             spec.initialize(self._core, inputs, self._start_time)
-            self._write_outputs(spec.read(self._core))
+            y = spec.read(self._core)
+            self._initialize_check(y)
+            self._write_outputs(y)
+            self._h_ok = None
             self._init_failed = None
         except Exception as e:  # noqa: BLE001 - reported through the FMI logger
             self._core = None
@@ -208,43 +224,63 @@ class SpecSlaveCore:
             self._init_failed = msg
 
     def _write_outputs(self, y):
-        v = self._vals
-        for vr, x in zip(self._out_vrs, y):
-            v[vr] = x
+        self._vals[self._out_lo:self._out_hi] = y
+
+    def _initialize_check(self, y):
+        if len(y) != self._out_hi - self._out_lo:
+            raise ValueError(f"the adapter of {self.modelName} returned {len(y)} outputs for "
+                             f"{self._out_hi - self._out_lo} ports")
 
     def do_step(self, current_time, step_size):
+        """Step the core over [current_time, current_time + step_size].
+
+        Refused (logged, ``False``) after an error, before initialization, with a step size
+        that is not positive and finite or that the core refuses (checked when the step size
+        changes), off the FMU's time, with a non-finite input, when the core raises, and when
+        an output comes out non-finite. The outputs are written only after a good step.
+        """
+        if self._failed is not None or self._init_failed is not None or self._core is None:
+            return self._refuse(current_time)
+        if step_size != self._h_ok:
+            if not (step_size > 0.0 and math.isfinite(step_size)):
+                return self._error(f"communication step {step_size!r} s must be positive and finite")
+            check = type(self).spec.check_step
+            if check is not None:
+                try:
+                    check(self._core, step_size)
+                except Exception as e:  # noqa: BLE001 - reported through the FMI logger
+                    return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
+            self._h_ok = step_size
+        t0 = self._time
+        tol = 1e-9 * (t0 if t0 > 1.0 else (-t0 if t0 < -1.0 else 1.0)) + 1e-15
+        if not -tol <= current_time - t0 <= tol:
+            return self._error(f"doStep at t={current_time!r} s but the FMU is at t={t0!r} s "
+                               "(use fmi2SetFMUstate to go back)")
+        v = self._vals
+        u = v[self._in_lo:self._in_hi]
+        if not math.isfinite(sum(u)):
+            bad = ", ".join(f"{self._vars[i]['name']} = {v[i]!r}" for i in self._in_vrs
+                            if not math.isfinite(v[i]))
+            return self._error(f"non-finite input at t={current_time:g} s: {bad}")
+        try:
+            y = type(self).spec.step(self._core, u, current_time, step_size)
+        except Exception as e:  # noqa: BLE001 - reported through the FMI logger
+            return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
+        if not math.isfinite(sum(y)):
+            bad = ", ".join(f"{p.name} = {x!r}" for p, x in zip(type(self).spec.outputs, y) if not math.isfinite(x))
+            return self._error(f"non-finite output after the step at t={current_time:g} s: {bad}")
+        v[self._out_lo:self._out_hi] = y
+        self._time = current_time + step_size
+        return True
+
+    def _refuse(self, current_time) -> bool:
         if self._failed is None and self._init_failed is not None:
             self._failed = self._init_failed
         if self._failed is not None:
             self._log_error(f"{self.modelName} '{self.instance_name}' refuses to step at t={current_time:g} s "
                             f"after an error ({self._failed}); call Reset")
             return False
-        if self._core is None:
-            return self._error("doStep called before initialization")
-        if not (step_size > 0.0 and math.isfinite(step_size)):
-            return self._error(f"communication step {step_size!r} s must be positive and finite")
-        if abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)) + 1e-15:
-            return self._error(f"doStep at t={current_time!r} s but the FMU is at t={self._time!r} s "
-                               "(use fmi2SetFMUstate to go back)")
-        v = self._vals
-        u = [v[i] for i in self._in_vrs]
-        spec = type(self).spec
-        if not math.isfinite(sum(u)):
-            bad = ", ".join(f"{self._vars[i]['name']} = {v[i]!r}" for i in self._in_vrs
-                            if not math.isfinite(v[i]))
-            return self._error(f"non-finite input at t={current_time:g} s: {bad}")
-        try:
-            if spec.check_step is not None:
-                spec.check_step(self._core, current_time, step_size)
-            y = spec.step(self._core, u, current_time, step_size)
-        except Exception as e:  # noqa: BLE001 - reported through the FMI logger
-            return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
-        if not math.isfinite(sum(y)):
-            bad = ", ".join(f"{p.name} = {x!r}" for p, x in zip(spec.outputs, y) if not math.isfinite(x))
-            return self._error(f"non-finite output after the step at t={current_time:g} s: {bad}")
-        self._write_outputs(y)
-        self._time = current_time + step_size
-        return True
+        return self._error("doStep called before initialization")
 
     def terminate(self):
         self._phase = "terminated"

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Callable, Sequence
 
-__all__ = ["Port", "FmuSpec", "UNIT_EXPONENTS", "UNIT_FACTOR", "StampedCore", "plant_step", "plant_initialize"]
+__all__ = ["Port", "FmuSpec", "UNIT_EXPONENTS", "UNIT_FACTOR", "StampedCore", "plant_step", "plant_read", "plant_initialize"]
 
 
 #: SI base-unit exponents (kg, m, s, A) of every unit used, for ``UnitDefinitions``.
@@ -59,7 +59,8 @@ class FmuSpec:
     read: Callable                   # read(core) -> outputs list
     stop_time: float = 0.015         # one engine cycle at 8000 rpm
     step_size: float = 20e-6
-    check_step: Callable | None = None   # check_step(core, t, h) raises ValueError if refused
+    check_step: Callable | None = None   # check_step(core, h) raises ValueError if the core refuses
+                                         # the step size h (called when h changes)
 
     def variables(self):
         """(name, causality, kind, unit, start, min, max, description, record-prefix, field)."""
@@ -107,12 +108,19 @@ class StampedCore:
 
 def plant_step(read):
     """The step of a stamped plant core with two held inputs and the stamp as the third:
-    ``core.step(u0, u1, h)``, then its outputs (the stamp last)."""
+    ``core.step(u0, u1, h)``, then its outputs (``read(core, stamp)``, the stamp last)."""
     def step(c, u, t, h):
-        c.core.step(u[0], u[1], h)
-        c.stamp = u[2]
-        return read(c)
+        u0, u1, stamp = u
+        core = c.core
+        core.step(u0, u1, h)
+        c.stamp = stamp
+        return read(core, stamp)
     return step
+
+
+def plant_read(read):
+    """``read(stamped)`` of a plant whose outputs are ``read(core, stamp)``."""
+    return lambda c: read(c.core, c.stamp)
 
 
 def plant_initialize(c, u, t0):

@@ -55,12 +55,40 @@ eq. (37). See docs/model.md, section 5, for the derivation and the deviations fr
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
 from camless_fmu.physics.sampling import Sampled
 from camless_fmu.physics.timing import NO_STAMP, LoopTiming
 
 __all__ = ["CascadeController", "Sampled"]
+
+
+class _LawConstants(NamedTuple):
+    """Products of parameters the laws use (see :meth:`CascadeController._law_constants`)."""
+
+    a_m: float          # T_H T_M
+    b_m: float          # T_H + T_M
+    c_m: float
+    d_m: float
+    lam2: float         # lambda_outer^2
+    lam_2: float        # 2 lambda_outer
+    kappa_o: float      # integral_outer lambda_outer^3 / 8
+    eta_o: float        # the outer gain as discretised (Backward or Forward Euler)
+    eta_i: float        # the inner gain in flight
+    eta_h: float        # the inner gain while holding
+    kappa_i: float      # integral_inner lambda_inner^2 / 4
+    gb_i: float         # G B of the inner law, K_x b / a_n
+    neg_c_n: float
+    neg_W: float
+    half_hold: float    # hold_opening / 2
+    hold_rate: float    # hold_integral Ts
+    Q_hold: float       # -K_q hold_opening
+    two_band: float     # 2 seat_band
+    W_half: float       # W / 2
+    A_e: float          # A_AK + K2Lidx
 
 class CascadeController(Sampled):
     """The paper's cascade of two sampled Lyapunov laws (Backward or Forward Euler)."""
@@ -73,7 +101,24 @@ class CascadeController(Sampled):
         self._init_sampling(self.p.Ts)
         self.reset()
 
+    def _law_constants(self):
+        """The products of parameters that the laws use, computed once (each is the same
+        floating-point operation as written in the law: the results are the same bits)."""
+        m, p, Ts = self.m, self.p, self.Ts
+        lam, lam_i = p.lambda_outer, p.lambda_inner
+        self._k = _LawConstants(
+            a_m=m.T_H * m.T_M, b_m=m.T_H + m.T_M, c_m=m.c_m, d_m=m.d_m,
+            lam2=lam * lam, lam_2=2.0 * lam, kappa_o=p.integral_outer * lam ** 3 / 8.0,
+            eta_o=self._eta(p.eta_outer), eta_i=self._eta(p.eta_inner),
+            eta_h=self._eta(min(p.eta_inner, p.eta_hold)),
+            kappa_i=p.integral_inner * lam_i * lam_i / 4.0, gb_i=m.K_x * m.b_hyst / m.a_n,
+            neg_c_n=-m.c_n, neg_W=-m.W, half_hold=0.5 * p.hold_opening, hold_rate=p.hold_integral * Ts,
+            Q_hold=-m.K_q * p.hold_opening, two_band=2.0 * p.seat_band, W_half=m.W * 0.5,
+            A_e=m.A_AK + m.K2Lidx)
+        self._dob_nv = None
+
     def reset(self):
+        self._law_constants()
         self._reset_common()
         self.v_p_ref_prev = 0.0
         self.p_hat = 0.0
@@ -105,13 +150,14 @@ class CascadeController(Sampled):
         m, Ts = self.m, self.Ts
         if self.meas_prev is not None:
             xp0, vv0, F0, seated = self.meas_prev
-            Q = self.Q_th_ref if self.p.observer_flow == 0 else m.K_q * (m.W * 0.5 * (xp0 + x_p) - m.x_sk_null)
+            Q = self.Q_th_ref if self.p.observer_flow == 0 else m.K_q * (self._k.W_half * (xp0 + x_p) - m.x_sk_null)
             v_mean = 0.5 * (vv0 + v_v)
             innov = 0.0 if seated else vv0 - self.v_hat
             dv = (m.V_M * (m.A_AK * self.p_hat - F0) - self.v_hat) / m.T_M + self._L1 * innov
-            dp = (m.V_H * (Q - (m.A_AK + m.K2Lidx) * v_mean) - self.p_hat) / m.T_H + self._L2 * innov
+            dp = (m.V_H * (Q - self._k.A_e * v_mean) - self.p_hat) / m.T_H + self._L2 * innov
             self.v_hat = 0.0 if seated else self.v_hat + Ts * dv
-            self.p_hat = min(max(self.p_hat + Ts * dp, -m.p_S), m.p_S)
+            p_new = self.p_hat + Ts * dp
+            self.p_hat = -m.p_S if p_new < -m.p_S else (m.p_S if p_new > m.p_S else p_new)
         self.meas_prev = (x_p, v_v, F_gas, x_v < 1e-6)
 
     def _observer_gains(self, omega: float):
@@ -146,6 +192,8 @@ class CascadeController(Sampled):
         as those of the nominal schedule.
         """
         m, p, Ts = self.m, self.p, self.Ts
+        (a_m, b_m, c_m, d_m, lam2, lam_2, kappa, eta_o, _, _, _, _, _, _, _, _, Q_hold, two_band,
+         _, _) = self._k
         # Pressure estimate: the model's pressure block driven by the measured servo position
         # (W x_p) and valve velocity of the last sample, forward Euler over Ts.
         F_gas = self.gas_model(x_v, v_v_ref)
@@ -160,29 +208,35 @@ class CascadeController(Sampled):
             a_hat = (m.V_M * (m.A_AK * self.p_hat - F_gas) - v_v) / m.T_M
         self.v_prev = v_v
         xp_meas, vv_meas, x_meas, x_ref_host = x_p, v_v, x_v, x_v_ref
+        tm = self.timing
         if t is not None:
-            self.timing.update(t, t_ref, t_x_sk, t_x_v)
-        self.xp_hist.insert(0, xp_meas)
-        del self.xp_hist[LoopTiming.MAX_LAG:]
+            tm.update(t, t_ref, t_x_sk, t_x_v)
+        hist = self.xp_hist
+        hist.insert(0, xp_meas)
+        if len(hist) > LoopTiming.MAX_LAG:
+            hist.pop()
         on_seat = x_meas <= p.seat_band and abs(vv_meas) < 1e-4
-        if self.charging and not self.at_rest(x_v_ref, v_v_ref) and not on_seat:
+        if self.charging and not on_seat and not self.at_rest(x_v_ref, v_v_ref):
             # lift-off: the pressure that moved the valve is the load that held it
             self.charging = False
             self.F_liftoff = self._load_at_liftoff(vv_meas)
         if p.disturbance_observer:
             # lumped flow disturbance from the servo position the valve saw over the last sample
             # and the velocity measured at its end
-            lag = min(max(self.timing.n_v - self.timing.n_p, 0), len(self.xp_hist) - 1)
-            Q_m = m.K_q * (m.W * self.xp_hist[lag] - m.x_sk_null)
-            # a host that shows the valve n_v samples late leaves the loop less phase: slower poles
-            self.dob.set_omega(p.omega_dob * (1 + self.timing.n_v) ** -p.dob_lag_exponent)
+            n_v = tm.n_v
+            lag = n_v - tm.n_p
+            lag = 0 if lag < 0 else (len(hist) - 1 if lag > len(hist) - 1 else lag)
+            Q_m = m.K_q * (m.W * hist[lag] - m.x_sk_null)
+            if n_v != self._dob_nv:
+                # a host that shows the valve n_v samples late leaves the loop less phase: slower poles
+                self.dob.set_omega(p.omega_dob * (1 + n_v) ** -p.dob_lag_exponent)
+                self._dob_nv = n_v
             self.d_hat = self.dob.update(Q_m, vv_meas, F_gas, on_seat)
         # the valve prediction over the loop delay with the estimated flow disturbance
         self.pred_d = self.d_hat if p.disturbance_observer else 0.0
         # The reference and the valve state at the instant the command acts (host schedule).
         rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
             t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
-        lam = p.lambda_outer
         e_x, e_v, e_a = x_v_ref - x_v, v_v_ref - v_v, a_v_ref - a_hat
         if rest and x_meas > 0.0:
             # Landing: the reference is back on the seat but the valve is not. It follows a
@@ -196,43 +250,29 @@ class CascadeController(Sampled):
             e_x, e_v, e_a = self.x_land - x_v, v_land - v_v, -a_hat
         elif not rest:
             self.x_land = None
-        kappa = p.integral_outer * lam ** 3 / 8.0
         if not self.saturated and not self.holding:
             self.ex_int += Ts * e_x
-        s_o = lam * lam * e_x + 2.0 * lam * e_v + e_a + kappa * self.ex_int
-        a_m, b_m, c_m, d_m = m.T_H * m.T_M, m.T_H + m.T_M, m.c_m, m.d_m
-        Q = (a_m * (j_ref + lam * lam * e_v + 2.0 * lam * e_a + kappa * e_x + self._eta(p.eta_outer) * s_o)
+        s_o = lam2 * e_x + lam_2 * e_v + e_a + kappa * self.ex_int
+        Q = (a_m * (j_ref + lam2 * e_v + lam_2 * e_a + kappa * e_x + eta_o * s_o)
              + c_m * v_v + b_m * a_hat + m.V_M * (F_gas + m.T_H * dF_gas)) / d_m
         # The feed-forward part alone (the same law along the reference, s = 0): the smooth
         # part of the demand, whose derivatives the inner law may take.
-        F_ff = self._gas_force(x_v_ref) if v_v_ref > 0.0 else 0.0
+        F_ff = (gas_force(m.F_gas_peak, m.x_gas, x_v_ref)
+                if v_v_ref > 0.0 and self.gas_armed and p.gas_feedforward else 0.0)
         Q_ff = (a_m * j_ref + b_m * a_v_ref + c_m * v_v_ref
                 + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
         if not rest or p.dob_in_landing:
             Q -= self.d_hat   # the flow that reaches the valve is the flow the law designed
         if self.charging and not rest and p.liftoff_lift > 0.0:
-            # Charge (docs/model.md 5.9): the reference opens, the valve still sits, and what
-            # holds it is unknown until it moves. Raise the estimated chamber pressure with the
-            # reference's progress until the valve moves (or as the law demands if that is
-            # more): target p* = p_S (x_ref / liftoff_lift)^(1/3) (1 + n_v)^-liftoff_lag_exponent,
-            # linear in time on a jerk-limited opening and as fast as the profile (so, as the
-            # engine speed), lower when the host shows the lift-off n_v samples late; pulled to
-            # over liftoff_pull samples through the seated chamber model T_H p' = V_H (Q + d) - p.
-            p_est = self.dob.p if p.disturbance_observer else self.p_hat
-            scale = (1 + self.timing.n_v) ** -p.liftoff_lag_exponent
-            target = scale * m.p_S * (max(x_ref_host, 0.0) / p.liftoff_lift) ** (1.0 / 3.0)
-            rate = 0.0 if self.p_charge is None else max(target - self.p_charge, 0.0) / Ts
-            self.p_charge = target
-            dp = rate + max(target - p_est, 0.0) / (p.liftoff_pull * Ts)
-            Q = max(Q, (p_est + m.T_H * dp) / m.V_H - self.d_hat)
+            Q = self._charge(Q, x_ref_host)
         else:
             self.p_charge = None
         # seated: within the seat band; once holding, within twice the band (a noisy reading
         # must not toggle hold and landing, each hold start being a branch flip)
-        if rest and (x_meas <= p.seat_band or (self.holding and x_meas <= 2.0 * p.seat_band)):
+        if rest and (x_meas <= p.seat_band or (self.holding and x_meas <= two_band)):
             # Dwell with the valve on its seat: hold it there with a small closing flow (the law
             # itself would read the seat reaction as a missing acceleration and lift the valve).
-            Q = Q_ff = -m.K_q * p.hold_opening
+            Q = Q_ff = Q_hold
             s_o = 0.0
             self.ex_int = 0.0
             self.holding = True
@@ -246,6 +286,26 @@ class CascadeController(Sampled):
         x_ref = self.x_sk_ref / m.W
         self.x_p_ref = x_ref
         return self.inner(x_ref, x_p, v_p, (m.x_sk_null + Q_ff / m.K_q) / m.W)
+
+    def _charge(self, Q: float, x_ref: float) -> float:
+        """The flow of the lift-off charge (docs/model.md 5.9), ``Q`` the law's.
+
+        The reference opens, the valve still sits, and what holds it is unknown until it moves.
+        Raise the estimated chamber pressure with the reference's progress until the valve
+        moves (or as the law demands if that is more): target
+        p* = p_S (x_ref / liftoff_lift)^(1/3) (1 + n_v)^-liftoff_lag_exponent, linear in time on
+        a jerk-limited opening and as fast as the profile (so, as the engine speed), lower when
+        the host shows the lift-off n_v samples late; pulled to over liftoff_pull samples
+        through the seated chamber model T_H p' = V_H (Q + d) - p.
+        """
+        m, p, Ts = self.m, self.p, self.Ts
+        p_est = self.dob.p if p.disturbance_observer else self.p_hat
+        scale = (1 + self.timing.n_v) ** -p.liftoff_lag_exponent
+        target = scale * m.p_S * (max(x_ref, 0.0) / p.liftoff_lift) ** (1.0 / 3.0)
+        rate = 0.0 if self.p_charge is None else max(target - self.p_charge, 0.0) / Ts
+        self.p_charge = target
+        dp = rate + max(target - p_est, 0.0) / (p.liftoff_pull * Ts)
+        return max(Q, (p_est + m.T_H * dp) / m.V_H - self.d_hat)
 
     def _load_at_liftoff(self, v_v: float) -> float:
         """The closing load found at lift-off, handed to the disturbance observer.
@@ -276,30 +336,30 @@ class CascadeController(Sampled):
         measurement content of the outer loop). Default: ``x_ref`` itself.
         """
         m, p, Ts = self.m, self.p, self.Ts
+        (_, _, _, _, _, _, _, _, eta_i, eta_h, kappa, gb_i, neg_c_n, neg_W, half_hold, hold_rate,
+         _, _, _, _) = self._k
         x_ff = x_ref if x_ff is None else x_ff
         if self.x_p_ref_prev is None:
-            v_ref = 0.0
+            v_ref = a_ref = 0.0
         else:
             v_ref = (x_ff - self.x_p_ref_prev) / Ts
-        a_ref = p.inner_accel_ff * (v_ref - self.v_p_ref_prev) / Ts if self.x_p_ref_prev is not None else 0.0
+            a_ref = p.inner_accel_ff * (v_ref - self.v_p_ref_prev) / Ts
         self.x_p_ref_prev, self.v_p_ref_prev = x_ff, v_ref
         lam = p.lambda_inner
-        kappa = p.integral_inner * lam * lam / 4.0
         e = x_ref - x_p
         if not self.saturated:
             if not self.holding:
                 self.e_int += Ts * e
                 self.e_hold = 0.0
-            elif -m.W * e > 0.5 * p.hold_opening:
+            elif neg_W * e > half_hold:
                 # Holding the seated valve, a separate integral runs while the servo has drifted
                 # more than half the hold opening towards opening (a stroke-gain error that would
                 # open the held servo and lift the valve), at hold_integral of the rate in flight;
                 # it stands still otherwise (through the hysteresis play it would hunt) and is
                 # dropped when the hold ends (the error it corrects is that of the hold)
-                self.e_hold += p.hold_integral * Ts * e
+                self.e_hold += hold_rate * e
         s_i = lam * e + (v_ref - v_p) + kappa * (self.e_int + self.e_hold)
-        gb_i = m.K_x * m.b_hyst / m.a_n
-        GAx = lam * v_p + (-m.c_n * x_p - m.b_n * v_p) / m.a_n
-        V = (lam * v_ref + a_ref + kappa * e - GAx + self._eta(min(p.eta_inner, p.eta_hold) if self.holding else p.eta_inner) * s_i) / gb_i
+        GAx = lam * v_p + (neg_c_n * x_p - m.b_n * v_p) / m.a_n
+        V = (lam * v_ref + a_ref + kappa * e - GAx + (eta_h if self.holding else eta_i) * s_i) / gb_i
         self.s_inner = s_i
         return self._drive(V)

@@ -110,6 +110,9 @@ class FlowDisturbanceObserver:
             self.L1, self.L2, self.L3 = self._gains[omega]
         else:
             self._Phi, self._Gamma, self._L = self._gains[omega]
+            # flat, for the unrolled update
+            self._flat = (*(x for row in self._Phi for x in row), *(x for row in self._Gamma for x in row),
+                          *self._L)
         self.omega = omega
 
     def reset(self, p: float = 0.0):
@@ -140,20 +143,28 @@ class FlowDisturbanceObserver:
         return self.d
 
     def _update_sampled(self, Q_m: float, v_meas: float, F_m: float, seated: bool):
+        """``x1 = Phi x + Gamma u``, then ``x+ = x1 + L (v - v1)`` (:func:`discrete_eso`),
+        unrolled; each row summed left to right as ``sum(Phi_ij x_j) + G_0 Q_m + G_1 F_m``."""
         m = self.m
         if seated:
             # the valve does not move: only the chamber pressure evolves (exactly, v = 0)
             g = self._seat_decay
             self.v, self.r = 0.0, 0.0
-            self.p = min(max(g * self.p + (1.0 - g) * m.V_H * (Q_m + self.d), -m.p_S), m.p_S)
+            p = g * self.p + (1.0 - g) * m.V_H * (Q_m + self.d)
+            self.p = -m.p_S if p < -m.p_S else (m.p_S if p > m.p_S else p)
             return self.d
-        x = (self.v, self.p, self.d, self.r)
-        x1 = [sum(P_ij * x_j for P_ij, x_j in zip(row, x)) + G[0] * Q_m + G[1] * F_m
-              for row, G in zip(self._Phi, self._Gamma)]
-        innov = v_meas - x1[0]
-        L = self._L
-        self.v = x1[0] + L[0] * innov
-        self.p = min(max(x1[1] + L[1] * innov, -m.p_S), m.p_S)
-        self.d = min(max(x1[2] + L[2] * innov, -self.d_max), self.d_max)
-        self.r = x1[3] + L[3] * innov
+        (P00, P01, P02, P03, P10, P11, P12, P13, P20, P21, P22, P23, P30, P31, P32, P33,
+         G00, G01, G10, G11, G20, G21, G30, G31, L0, L1, L2, L3) = self._flat
+        v, p, d, r = self.v, self.p, self.d, self.r
+        v1 = P00 * v + P01 * p + P02 * d + P03 * r + G00 * Q_m + G01 * F_m
+        p1 = P10 * v + P11 * p + P12 * d + P13 * r + G10 * Q_m + G11 * F_m
+        d1 = P20 * v + P21 * p + P22 * d + P23 * r + G20 * Q_m + G21 * F_m
+        r1 = P30 * v + P31 * p + P32 * d + P33 * r + G30 * Q_m + G31 * F_m
+        innov = v_meas - v1
+        self.v = v1 + L0 * innov
+        p = p1 + L1 * innov
+        self.p = -m.p_S if p < -m.p_S else (m.p_S if p > m.p_S else p)
+        d = d1 + L2 * innov
+        self.d = -self.d_max if d < -self.d_max else (self.d_max if d > self.d_max else d)
+        self.r = r1 + L3 * innov
         return self.d

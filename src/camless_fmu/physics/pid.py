@@ -47,6 +47,8 @@ class PIDCascadeController(Sampled):
         self.F_gas_model = F_gas
         a_hat = 0.0 if self.v_prev is None or x_v <= p.seat_band else (v_v - self.v_prev) / Ts
         self.v_prev = v_v
+        if t is not None:
+            self.timing.update(t, t_ref, t_x_sk, t_x_v)
         rest, x_meas, _, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
             t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
         e_x, e_v = x_v_ref - x_v, v_v_ref - v_v

@@ -33,8 +33,17 @@ class Sampled:
         self.predictor = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, Ts)
         self.outer_predictor = OuterPredictor(m, Ts)
 
+    def _stage_constants(self):
+        """What the output stage needs of the parameters, computed once (the same arithmetic
+        as written in :meth:`_drive`)."""
+        m, p = self.m, self.p
+        self._Vh = m.a_hyst / m.b_hyst
+        self._deadband = p.branch_deadband * self._Vh
+        self._half_band = 0.5 * p.seat_band
+
     def _reset_common(self):
         """The state both laws start from (before :meth:`_start` puts it at the hold)."""
+        self._stage_constants()
         self.k = 0
         self.V_in = 0.0
         self.q = 1
@@ -116,25 +125,30 @@ class Sampled:
         """
         j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / self.Ts
         self.a_ref_prev = a_v_ref
-        rest = self.at_rest(x_v_ref, v_v_ref)
+        rest = x_v_ref <= self._half_band and abs(v_v_ref) < 1e-3
+        if t is None:
+            return rest, x_v, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p
         return (rest, x_v, j_ref) + self._retime(t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref,
                                                   x_v, v_v, a_hat, rest, x_p, v_p, F_gas)
 
     def at_rest(self, x_ref: float, v_ref: float) -> bool:
         """The reference rests on the seat: within half the seat band and slower than 1 mm/s
         (a profile from another tool need not return exactly 0 in the dwell)."""
-        return x_ref <= 0.5 * self.p.seat_band and abs(v_ref) < 1e-3
+        return x_ref <= self._half_band and abs(v_ref) < 1e-3
 
     def _retime(self, t, t_ref, t_x_sk, t_x_v, x_ref, v_ref, a_ref, j_ref, x_v, v_v, a_v, rest,
                 x_p, v_p, F_gas):
-        """Reference, valve and piezo states at the instants the new command acts (``timing``).
+        """Reference, valve and piezo states at the instants the new command acts (``timing``,
+        updated by the caller for this sample).
 
         Returns (x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p).
         """
         if t is None:
             return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
         tm = self.timing
-        tm.update(t, t_ref, t_x_sk, t_x_v)
+        if tm.n_p == 0 and tm.n_v == 0 and tm.lead_ref == 0.0:
+            # the nominal schedule: nothing to bridge
+            return (x_ref if rest or x_ref >= 0.0 else 0.0), v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
         tau = tm.n_v * self.Ts
         if not rest:
             x_ref, v_ref, a_ref = advance_reference(x_ref, v_ref, a_ref, j_ref, tau - tm.lead_ref)
@@ -160,57 +174,61 @@ class Sampled:
         sandwich model produces). The branch changes only when ``u`` leaves ``y`` by more than
         ``branch_deadband`` a/b, so small wiggles of a demand that carries feedback do not flip
         the switching term (a 2 a/b voltage step).
+
+        Holding the seated valve the drive stays on the rising branch: one flip when the hold
+        begins (the closing ends on the falling one), none after it, since a flip is a 2 a/b
+        voltage step that the play turns into a limit cycle of the high-gain inner law; and the
+        next event starts from the branch it rises on, as the first one does.
         """
-        Vh = self.m.a_hyst / self.m.b_hyst
         if self.y_play is None:
             self.y_play = 0.0
-        # Holding the seated valve the drive stays on the rising branch: one flip when the hold
-        # begins (the closing ends on the falling one), none after it, since a flip is a 2 a/b
-        # voltage step that the play turns into a limit cycle of the high-gain inner law; and
-        # the next event starts from the branch it rises on, as the first one does.
-        d = self.p.branch_deadband * Vh
-        if self.holding and self.p.hold_branch == 1:
+        if self.holding:
+            if self.p.hold_branch == 1:
+                self.q = 1
+        elif u > self.y_play + self._deadband:
             self.q = 1
-        elif self.holding:
-            pass
-        elif u > self.y_play + d:
-            self.q = 1
-        elif u < self.y_play - d:
+        elif u < self.y_play - self._deadband:
             self.q = 2
         if not self.p.hysteresis_compensation:
             return u
-        return u - (-1) ** self.q * Vh
+        return u + self._Vh if self.q == 1 else u - (-1) ** self.q * self._Vh
 
     def _drive(self, u: float) -> float:
-        """The output stage of both laws: hysteresis switching, voltage limits, sample count."""
+        """The output stage of both laws: hysteresis switching (:meth:`_compensate`), voltage
+        limits, the modelled band (:meth:`_track_play`), the sample count."""
         p = self.p
         V = self._compensate(u)
-        V_sat = min(max(V, p.V_min), p.V_max)
-        self._track_play(V_sat)
+        V_sat = p.V_min if V < p.V_min else (p.V_max if V > p.V_max else V)
+        y = self._track_play(V_sat)
         self.saturated = V_sat != V
         self.V_in = V_sat
-        self.y_hist.insert(0, self.y_play)
-        del self.y_hist[LoopTiming.MAX_LAG:]
+        h = self.y_hist
+        h.insert(0, y)
+        if len(h) > LoopTiming.MAX_LAG:
+            h.pop()
         self.k += 1
         return V_sat
 
-    def _track_play(self, V: float):
-        """Move the modelled band with the voltage actually applied (after saturation)."""
-        Vh = self.m.a_hyst / self.m.b_hyst
+    def _track_play(self, V: float) -> float:
+        """Move the modelled band with the voltage actually applied (after saturation): a play
+        of width 2 a/b. Returns the new P-layer voltage ``y``."""
+        Vh = self._Vh
         y = 0.0 if self.y_play is None else self.y_play
         if V - y > Vh:
             y = V - Vh
         elif y - V > Vh:
             y = V + Vh
         self.y_play = y
+        return y
 
     def on_grid(self, t: float) -> bool:
         """True when ``t`` is a sampling instant (to 1e-6 of a sample)."""
         n = t / self.Ts
         return abs(n - round(n)) < 1e-6
 
-    def check_step(self, t: float, h: float):
-        """Raise ``ValueError`` unless the step [t, t+h] starts on the grid or lies inside one sample."""
+    def check_step(self, h: float):
+        """Raise ``ValueError`` unless the communication step ``h`` is Ts/n: then every step
+        starts on the sampling grid or inside one sample (:meth:`on_grid` decides when to sample)."""
         if not (h > 0 and math.isfinite(h)):
             raise ValueError(f"communication step {h!r} s must be positive and finite")
         ratio = self.Ts / h

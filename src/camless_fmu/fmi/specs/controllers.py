@@ -38,8 +38,8 @@ def _ctrl_init(c, u, t0):
     c.t_V_in = t0 - c.ctrl.Ts    # the start voltage stands for a sample before the start
 
 
-def _ctrl_check(c, t, h):
-    c.ctrl.check_step(t - c.t0, h)
+def _ctrl_check(c, h):
+    c.ctrl.check_step(h)
 
 
 def _ctrl_step(c, u, t, h):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from camless_fmu.fmi.spec import FmuSpec, Port, StampedCore, plant_initialize, plant_step
+from camless_fmu.fmi.spec import FmuSpec, Port, StampedCore, plant_initialize, plant_read, plant_step
 from camless_fmu.physics.hydraulic import HydraulicPlant
 from camless_fmu.physics.params import HydraulicParams, hold_point
 from camless_fmu.physics.timing import NO_STAMP
@@ -10,8 +10,8 @@ from camless_fmu.physics.timing import NO_STAMP
 __all__ = ["HYDRAULIC"]
 
 # -- hydraulic valve plant ----------------------------------------------------------------------
-def _hy_read(c: HydraulicPlant):
-    return [c.x_v, c.v, c.Q_th, c.F_gas, c.F_sk, c.pressure, 1.0 if c.seated else 0.0, c.v_seat, c.stamp]
+def _hy_read(c: HydraulicPlant, stamp: float):
+    return [c.x_v, c.v, c.Q_th, c.F_gas, c.F_sk, c.pressure, 1.0 if c.seated else 0.0, c.v_seat, stamp]
 
 
 HYDRAULIC = FmuSpec(
@@ -35,4 +35,4 @@ HYDRAULIC = FmuSpec(
                   init_depends=("t_x_sk",))],
     create=lambda r: StampedCore(HydraulicPlant(r[""])),
     initialize=plant_initialize,
-    step=plant_step(_hy_read), read=_hy_read)
+    step=plant_step(_hy_read), read=plant_read(_hy_read))

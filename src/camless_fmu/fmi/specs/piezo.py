@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from camless_fmu.fmi.spec import FmuSpec, Port, StampedCore, plant_initialize, plant_step
+from camless_fmu.fmi.spec import FmuSpec, Port, StampedCore, plant_initialize, plant_read, plant_step
 from camless_fmu.physics.timing import NO_STAMP
 from camless_fmu.physics.params import PiezoElectricalParams, hold_point
 from camless_fmu.physics.piezo import PiezoElectrical
@@ -10,8 +10,8 @@ from camless_fmu.physics.piezo import PiezoElectrical
 __all__ = ["PIEZO"]
 
 # -- piezo electrical stage ---------------------------------------------------------------------
-def _pz_read(c: PiezoElectrical):
-    return [c.V_z, c.i, c.dx_p, c.V_a, c.stamp]
+def _pz_read(c: PiezoElectrical, stamp: float):
+    return [c.V_z, c.i, c.dx_p, c.V_a, stamp]
 
 
 PIEZO = FmuSpec(
@@ -31,4 +31,4 @@ PIEZO = FmuSpec(
              Port("t_dx_p", "s", "time stamp of dx_p: the t_V_in of the voltage it reflects", init_depends=("t_V_in",))],
     create=lambda r: StampedCore(PiezoElectrical(r[""])),
     initialize=plant_initialize,
-    step=plant_step(_pz_read), read=_pz_read)
+    step=plant_step(_pz_read), read=plant_read(_pz_read))

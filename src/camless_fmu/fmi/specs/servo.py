@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from camless_fmu.fmi.spec import FmuSpec, Port, StampedCore, plant_initialize, plant_step
+from camless_fmu.fmi.spec import FmuSpec, Port, StampedCore, plant_initialize, plant_read, plant_step
 from camless_fmu.physics.timing import NO_STAMP
 from camless_fmu.physics.params import ServoValveParams, hold_point
 from camless_fmu.physics.servo import ServoValve
@@ -10,8 +10,8 @@ from camless_fmu.physics.servo import ServoValve
 __all__ = ["SERVO"]
 
 # -- mechanical servo valve ---------------------------------------------------------------------
-def _sv_read(c: ServoValve):
-    return [c.x, c.v, c.x_sk, c.F_z, c.v_sk, c.F_load, c.stamp]
+def _sv_read(c: ServoValve, stamp: float):
+    return [c.x, c.v, c.x_sk, c.F_z, c.v_sk, c.F_load, stamp]
 
 
 SERVO = FmuSpec(
@@ -33,4 +33,4 @@ SERVO = FmuSpec(
                   init_depends=("t_dx_p",))],
     create=lambda r: StampedCore(ServoValve(r[""])),
     initialize=plant_initialize,
-    step=plant_step(_sv_read), read=_sv_read)
+    step=plant_step(_sv_read), read=plant_read(_sv_read))
