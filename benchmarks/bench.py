@@ -8,7 +8,10 @@ memory; the last column is the loop time relative to this project's master (Gaus
 table holds on a noisy machine. Cases:
 
 * ``master-gs``, ``master-jacobi``: camless_fmu.cosim.master.Master on fmpy's FMU2Slave;
-* ``monolithic``: the same physics cores in one Python loop, no FMI;
+* ``monolithic``: the same physics cores in one Python loop, no FMI
+  (``camless_fmu.cosim.monolithic.simulate_monolithic``, recording every signal at every step);
+* ``physics``: the same loop recording nothing but the first and the last sample: the physics
+  cores alone, the figure the step-cost issue sets against the floor;
 * ``bare-fmi``: the same FMUs stepped by the tightest loop of raw fmi2SetReal/fmi2DoStep/
   fmi2GetReal calls on preallocated arrays, no master logic (what the FMUs themselves cost);
 * ``fmpy-ssp``: fmpy.ssp.simulate_ssp on the exported .ssp (Jacobi);
@@ -34,7 +37,7 @@ import tempfile
 import time
 from pathlib import Path
 
-CASES = ["master-gs", "master-jacobi", "monolithic", "bare-fmi", "floor", "fmpy-ssp", "libcosim"]
+CASES = ["master-gs", "master-jacobi", "monolithic", "physics", "bare-fmi", "floor", "fmpy-ssp", "libcosim"]
 
 TRIVIAL = '''from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 
@@ -101,11 +104,11 @@ def _case(name, cycles, fmu_dir):
         t0 = time.perf_counter()
         r = m.run(stop, record=["hydraulic.x_v"])
         return time.perf_counter() - t0, n, r.loop_time
-    if name == "monolithic":
+    if name in ("monolithic", "physics"):
         from camless_fmu.cosim.monolithic import simulate_monolithic
 
         t0 = time.perf_counter()
-        simulate_monolithic(stop_time=stop)
+        simulate_monolithic(stop_time=stop, record_every=None if name == "monolithic" else n)
         w = time.perf_counter() - t0
         return w, n, w
     if name == "bare-fmi":
@@ -193,19 +196,36 @@ def _child(name, cycles, fmu_dir):
     os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes
 
 
+def _run_once(c, a):
+    p = subprocess.run([sys.executable, __file__, "--child", c, "--cycles", str(a.cycles), "--fmus", a.fmus],
+                       capture_output=True, text=True, env=dict(os.environ))
+    line = [x for x in p.stdout.splitlines() if x.startswith("{")]
+    if p.returncode != 0 or not line:
+        return dict(case=c, error=(p.stderr.strip().splitlines() or ["failed"])[-1])
+    r = json.loads(line[-1])
+    t = r["loop"] if r.get("loop") else r["wall"]
+    r.update(us_per_step=1e6 * t / r["steps"], rtf=r["steps"] * H / t)
+    return r
+
+
 def _run_cases(cases, a):
+    """Each case ``--repeat`` times, the cases interleaved (a slow spell of a shared machine
+    then falls on all of them); the fastest run of each is kept (the least disturbed), with
+    the spread of the runs."""
+    runs = {c: [] for c in cases}
+    for _ in range(max(a.repeat, 1)):
+        for c in cases:
+            runs[c].append(_run_once(c, a))
     rows = []
     for c in cases:
-        p = subprocess.run([sys.executable, __file__, "--child", c, "--cycles", str(a.cycles), "--fmus", a.fmus],
-                           capture_output=True, text=True, env=dict(os.environ))
-        line = [x for x in p.stdout.splitlines() if x.startswith("{")]
-        if p.returncode != 0 or not line:
-            rows.append(dict(case=c, error=(p.stderr.strip().splitlines() or ["failed"])[-1]))
+        good = [r for r in runs[c] if "error" not in r]
+        if not good:
+            rows.append(runs[c][0])
             continue
-        r = json.loads(line[-1])
-        t = r["loop"] if r.get("loop") else r["wall"]
-        r.update(us_per_step=1e6 * t / r["steps"], rtf=r["steps"] * H / t)
-        rows.append(r)
+        best = min(good, key=lambda r: r["us_per_step"])
+        best["runs"] = len(good)
+        best["us_per_step_median"] = sorted(r["us_per_step"] for r in good)[len(good) // 2]
+        rows.append(best)
     return rows
 
 
@@ -216,6 +236,7 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--only")
     ap.add_argument("--per-fmu", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per case (the fastest is reported)")
     ap.add_argument("--child")
     a = ap.parse_args()
     if a.child:
@@ -228,7 +249,8 @@ def main():
     by = {r["case"]: r for r in rows if "error" not in r}
     ref, floor = by.get("master-gs", {}).get("us_per_step"), by.get("floor", {}).get("us_per_step")
     print(f"{a.cycles:g} engine cycles at 8000 rpm, communication step 20 us, one core; 'loop' is the stepping "
-          "loop alone, 'total' includes loading and initializing the FMUs")
+          f"loop alone, 'total' includes loading and initializing the FMUs; fastest of {a.repeat} runs per case "
+          "(the cases interleaved)")
     print("| case | total [s] | loop [s] | us/step (loop) | real-time factor (loop) | peak memory [MB] | "
           "loop / master-gs | loop / floor |")
     print("|---|---|---|---|---|---|---|---|")

@@ -49,3 +49,18 @@ def test_the_nominal_case_is_a_good_one():
     nominal = PINNED["nominal"]
     assert nominal["max_abs_error"] < 0.005 * 8e-3
     assert 0.0 < max(nominal["v_seat"]) < 0.1
+
+
+def test_recording_every_nth_sample_keeps_the_trajectory():
+    """``record_every`` thins what is recorded, not what is computed; it must be positive."""
+    import numpy as np
+
+    from camless_fmu.cosim.monolithic import simulate_monolithic
+
+    full = simulate_monolithic(stop_time=0.003)
+    thin = simulate_monolithic(stop_time=0.003, record_every=7)
+    idx = list(range(0, len(full["time"]) - 1, 7)) + [len(full["time"]) - 1]
+    for k in ("time", "x_v", "V_in", "p"):
+        assert np.array_equal(thin[k], full[k][idx]), k
+    with pytest.raises(ValueError, match="record_every"):
+        simulate_monolithic(stop_time=0.001, record_every=0)

@@ -58,7 +58,8 @@ class ActuatorConfig:
 def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | None = None,
                         step: float | None = None, record_every: int | None = None,
                         F_ext=None) -> dict:
-    """Run the closed loop; returns arrays of :data:`SIGNALS` sampled at every Ts, plus ``time``.
+    """Run the closed loop; returns arrays of :data:`SIGNALS` sampled at every Ts (every
+    ``record_every`` Ts, and the last sample), plus ``time``.
 
     ``step`` is the plant exchange step (default Ts; it must divide Ts). ``F_ext(t)`` is an
     optional external force on the valve.
@@ -74,6 +75,10 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
     if stop_time is None:
         stop_time = lift.cycle_time
     n = int(round(stop_time / Ts))
+    every = 1 if record_every is None else int(record_every)
+    if every < 1:
+        raise ValueError(f"record_every = {record_every!r} must be a positive number of samples")
+    samples = list(range(0, n, every)) + [n]
     pz, sv, hy = PiezoElectrical(cfg.piezo), ServoValve(cfg.servo), HydraulicPlant(cfg.hydraulic)
     # initialization as the master propagates it: the controller's start voltage (the hold
     # equilibrium by default) -> piezo -> servo -> valve, then the stack force back to the piezo
@@ -82,8 +87,8 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
     hy.reset(x_sk=sv.x_sk)
     sv.F_sk = hy.F_sk
     pz.reset(V_in=ctrl.V_in, F_z=sv.F_z)
-    rec = {k: np.empty(n + 1) for k in SIGNALS}
-    rec["time"] = np.arange(n + 1) * Ts
+    rec = {k: np.empty(len(samples)) for k in SIGNALS}
+    rec["time"] = np.array(samples, dtype=float) * Ts
     wall = _time.perf_counter()
 
     def record(j, ref):
@@ -97,10 +102,13 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
         r["x_sk_ref"][j], r["v_seat"][j] = ctrl.x_sk_ref, hy.v_seat
 
     ref = lift.evaluate(0.0)
+    i_rec = 0
     for k in range(n):
         t = k * Ts
         ref = lift.evaluate(t)
-        record(k, ref)
+        if k % every == 0:
+            record(i_rec, ref)
+            i_rec += 1
         V = ctrl.sample(ref[0], ref[1], ref[2], hy.x_v, hy.v, sv.x, sv.v)
         for j in range(n_sub):
             tj = t + j * step
@@ -108,10 +116,10 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
             sv.step(pz.dx_p, hy.F_sk, step)
             hy.step(sv.x_sk, 0.0 if F_ext is None else F_ext(tj), step)
         if not math.isfinite(hy.x_v + sv.x + pz.V_z):
-            rec = {k2: v[: k + 1] for k2, v in rec.items()}
+            rec = {k2: v[:i_rec] for k2, v in rec.items()}
             rec["diverged_at"] = (k + 1) * Ts
             break
     else:
-        record(n, lift.evaluate(n * Ts))
+        record(i_rec, lift.evaluate(n * Ts))
     rec["wall_time"] = _time.perf_counter() - wall
     return rec

@@ -78,6 +78,8 @@ class HydraulicPlant:
                                 [0.0, 1.0, 0.0]])
         self.K_q = p.K_q
         self.K_ff = p.K_flow_force
+        self._decay = {}          # dt -> exp(-dt / T_H), the seated pressure's decay over a step
+        self._peak = (None, 0.0)  # (cycle, gas force peak of that cycle)
         self.reset()
 
     def reset(self, x_sk: float | None = None, F_ext: float = 0.0):
@@ -125,7 +127,11 @@ class HydraulicPlant:
     def gas_force(self, x_v: float) -> float:
         if not self.gas_armed:
             return 0.0
-        return gas_force(self.p.F_gas_peak * self.gas_scale(self.landings), self.p.x_gas, x_v)
+        cycle, peak = self._peak
+        if cycle != self.landings:
+            peak = self.p.F_gas_peak * self.gas_scale(self.landings)
+            self._peak = (self.landings, peak)
+        return gas_force(peak, self.p.x_gas, x_v)
 
     def gas_scale(self, cycle: int) -> float:
         """Cycle-to-cycle factor of the gas force peak, ``1 + gas_variation u``: u uniform in
@@ -145,7 +151,7 @@ class HydraulicPlant:
         """Advance ``h`` seconds with ``x_sk`` and ``F_ext`` held."""
         p = self.p
         self.x_sk, self.F_ext = x_sk, F_ext
-        Q = self.Q_th
+        Q = self.K_q * (x_sk - p.x_sk_null)
         remaining = h
         for _ in range(6):
             if remaining <= 1e-15:
@@ -154,7 +160,10 @@ class HydraulicPlant:
                 remaining = self._step_seated(Q, F_ext, remaining, h)
             else:
                 remaining = self._step_free(Q, F_ext, remaining, h)
-        self.pressure = max(-p.p_S, min(p.p_S, self.pressure))
+        # max(-p_S, min(p_S, p)), a NaN pressure included
+        pr = self.pressure
+        pr = pr if pr < p.p_S else p.p_S
+        self.pressure = pr if pr > -p.p_S else -p.p_S
         if self.gas_armed and not self.seated and self.v < 0.0:
             self.gas_armed = False
 
@@ -168,7 +177,11 @@ class HydraulicPlant:
             self.seated = False
             self.F_gas_applied = F_gas0
             return dt
-        decay = math.exp(-dt / p.T_H)
+        decay = self._decay.get(dt)
+        if decay is None:
+            decay = math.exp(-dt / p.T_H)
+            if dt == h:
+                self._decay[dt] = decay
         p_end = p_inf + (p0 - p_inf) * decay
         if p_end <= p_lift or p_inf <= p_lift:
             self.pressure = p_end

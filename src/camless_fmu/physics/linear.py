@@ -154,14 +154,33 @@ class AffineFlow:
             w0, w1 = w
             return (a * x0 + b * x1 + (e * w0 + f * w1), c * x0 + d * x1 + (g * w0 + k * w1))
         if n == 3:
+            (a, b, c), (d, e, f), (g, k, m) = Phi
+            (A, B, C), (D, E, F), (G, K, M) = Gam
             x0, x1, x2 = x
             w0, w1, w2 = w
-            return tuple(P[0] * x0 + P[1] * x1 + P[2] * x2 + (G[0] * w0 + G[1] * w1 + G[2] * w2)
-                         for P, G in zip(Phi, Gam))
+            return (a * x0 + b * x1 + c * x2 + (A * w0 + B * w1 + C * w2),
+                    d * x0 + e * x1 + f * x2 + (D * w0 + E * w1 + F * w2),
+                    g * x0 + k * x1 + m * x2 + (G * w0 + K * w1 + M * w2))
         return tuple(
             sum(Phi[i][j] * x[j] for j in range(n)) + sum(Gam[i][j] * w[j] for j in range(n))
             for i in range(n)
         )
+
+    def first_component(self, x, w):
+        """``t -> step_uncached(x, w, t)[0]`` for one start ``x`` and forcing ``w`` (the same
+        bits), with what does not depend on ``t`` computed once: the scalar an event location
+        evaluates many times."""
+        if self._eig2 is None:
+            return lambda t: self.step_uncached(x, w, t)[0]
+        l1, l2, v00, v01, _, _, i00, i01, i10, i11 = self._eig2
+        z1, z2 = i00 * x[0] + i01 * x[1], i10 * x[0] + i11 * x[1]
+        g1, g2 = i00 * w[0] + i01 * w[1], i10 * w[0] + i11 * w[1]
+        exp = math.exp
+
+        def x0_at(t):
+            e1, e2 = exp(l1 * t), exp(l2 * t)
+            return v00 * (e1 * z1 + (e1 - 1.0) / l1 * g1) + v01 * (e2 * z2 + (e2 - 1.0) / l2 * g2)
+        return x0_at
 
     def step_uncached(self, x, w, h: float):
         """As :meth:`step` for a one-off ``h`` (event location), without filling the cache.

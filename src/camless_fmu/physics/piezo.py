@@ -97,6 +97,9 @@ class PiezoElectrical:
             A = [[-(1.0 / p.R_0 + G) / p.C_a, -1.0 / (p.R_0 * p.C_a)],
                  [-1.0 / (p.R_0 * p.C_z), -1.0 / (p.R_0 * p.C_z)]]
             self._flows[r] = AffineFlow(A)
+        # forcing of each region (the same arithmetic as in _forcing)
+        self._w_region = {r: r * p.V_h / p.R_a_low for r in (-1, 0, 1)}
+        self._R0_Cz = p.R_0 * p.C_z
         # Preisach mode: R_0 C_z only.
         self._flow_rc = AffineFlow([[-1.0 / (p.R_0 * p.C_z)]])
         self.preisach = (PreisachOperator(p.V_max, 2.0 * p.V_h, p.preisach_cells)
@@ -179,7 +182,7 @@ class PiezoElectrical:
 
     def _forcing(self, r: int, V_in: float):
         p = self.p
-        return ((V_in / p.R_0 + r * p.V_h / p.R_a_low) / p.C_a, V_in / (p.R_0 * p.C_z))
+        return ((V_in / p.R_0 + self._w_region[r]) / p.C_a, V_in / self._R0_Cz)
 
     def step(self, V_in: float, F_z: float, h: float):
         """Advance ``h`` seconds with ``V_in`` and ``F_z`` held (zero-order hold)."""
@@ -193,28 +196,33 @@ class PiezoElectrical:
             self.preisach(self.V_z)
             return
         x = (self.V_a, self.V_z)
-        r = self._region(x[0], x[1], V_in)
+        V_h = p.V_h
+        V_a = x[0]
+        r = 1 if V_a > V_h else (-1 if V_a < -V_h else
+                                 (self._region(V_a, x[1], V_in) if V_a == V_h or V_a == -V_h else 0))
         remaining = h
         for _ in range(8):
             flow = self._flows[r]
-            w = self._forcing(r, V_in)
+            w = ((V_in / p.R_0 + self._w_region[r]) / p.C_a, V_in / self._R0_Cz)
             if remaining == h:
                 x_end = flow.step(x, w, h)
             else:
                 x_end = flow.step_uncached(x, w, remaining)
-            r_end = self._region_open(x_end[0])
+            V_a = x_end[0]
+            r_end = 1 if V_a > V_h else (-1 if V_a < -V_h else 0)
             if r_end == r:
                 x = x_end
                 break
             # Locate the boundary crossing on the exact solution of region r.
             if r != 0:
-                bound = r * self.p.V_h          # leaving a clamp region through its own edge
+                bound = r * V_h          # leaving a clamp region through its own edge
             else:
-                bound = r_end * self.p.V_h      # entering a clamp region
+                bound = r_end * V_h      # entering a clamp region
             x0 = x
+            V_a_at = flow.first_component(x0, w)
 
-            def g(t, x0=x0, w=w, flow=flow, bound=bound):
-                return flow.step_uncached(x0, w, t)[0] - bound if t > 0 else x0[0] - bound
+            def g(t, x0=x0, V_a_at=V_a_at, bound=bound):
+                return V_a_at(t) - bound if t > 0 else x0[0] - bound
 
             t_c = bisect_event(g, 0.0, remaining, tol=1e-11)
             x_c = flow.step_uncached(x0, w, t_c) if t_c > 0 else x0
