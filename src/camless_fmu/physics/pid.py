@@ -36,6 +36,7 @@ class PIDCascadeController(Sampled):
         self._reset_common()
         self.i_outer = 0.0
         self.i_inner = 0.0
+        self.p_hat = 0.0       # no pressure estimate (the output reads 0)
         self._start()
         self.holding = False
 

@@ -29,7 +29,7 @@ class _CtrlCore:
 def _ctrl_read(c):
     k = c.ctrl
     return [k.V_in, k.Q_th_ref, k.x_sk_ref, k.x_p_ref, k.s_outer, k.s_inner, k.q, k.F_gas_model,
-            1.0 if k.saturated else 0.0, getattr(k, "p_hat", 0.0), c.t_V_in]
+            1.0 if k.saturated else 0.0, k.p_hat, c.t_V_in]
 
 
 def _ctrl_init(c, u, t0):
@@ -43,8 +43,9 @@ def _ctrl_check(c, h):
 
 
 def _ctrl_step(c, u, t, h):
-    if c.ctrl.on_grid(t - c.t0):
-        c.ctrl.sample(*u, t=t)
+    k = c.ctrl
+    if k.on_grid(t - c.t0):
+        k.sample(*u, t=t)
         c.t_V_in = t
     return _ctrl_read(c)
 
