@@ -59,7 +59,8 @@ class ControllerParams(_DriveParams):
     dob_lag_exponent: float = P(0.3, "", 0, 2, "the observer's poles slow as (1 + n_v)^-exponent with the "
                                 "measurement's extra lag n_v (samples)")
     dob_order: int = P(2, "", 1, 2, "disturbance model of the observer: 1 constant, 2 ramping (sampled design)", kind="int")
-    dob_in_landing: bool = P(True, "", 0, 1, "cancel the estimated disturbance in the landing too", kind="bool")
+    dob_in_landing: bool = P(False, "", 0, 1, "cancel the estimated disturbance in the set-down after the event "
+                             "too (the estimate is the event's; docs/model.md 5.8)", kind="bool")
     dob_limit: float = P(0.2e-3, "m", 0, 1e-2, "bound of the estimated disturbance, as a servo opening (d_max / K_q)")
     liftoff_lift: float = P(40e-6, "m", 0, 1e-2, "reference lift by which the charge of the seated valve reaches "
                             "the supply pressure, p* = p_S (x_ref / liftoff_lift)^(1/3) (0: no charge, the law's "
