@@ -31,23 +31,27 @@ pc = time.perf_counter
 
 def cores(cycles: float):
     """us per step of each core in the monolithic closed loop."""
-    from camless_fmu.cosim.monolithic import ActuatorConfig
-    from camless_fmu.physics.hydraulic import HydraulicPlant
+    from camless_fmu.cosim import monolithic
     from camless_fmu.physics.lift import LiftProfile
-    from camless_fmu.physics.piezo import PiezoElectrical
-    from camless_fmu.physics.servo import ServoValve
 
-    cfg = ActuatorConfig()
+    cfg = monolithic.ActuatorConfig()
     ctrl = cfg.make_controller()
     Ts = ctrl.Ts
     lift = LiftProfile(cfg.lift)
     n = int(round(cycles * lift.cycle_time / Ts))
-    pz, sv, hy = PiezoElectrical(cfg.piezo), ServoValve(cfg.servo), HydraulicPlant(cfg.hydraulic)
-    pz.reset(V_in=ctrl.V_in, F_z=0.0)
-    sv.reset(dx_p=pz.dx_p, F_sk=0.0)
-    hy.reset(x_sk=sv.x_sk)
-    sv.F_sk = hy.F_sk
-    pz.reset(V_in=ctrl.V_in, F_z=sv.F_z)
+    if hasattr(monolithic, "initial_plant"):
+        pz, sv, hy = monolithic.initial_plant(cfg, ctrl)
+    else:   # a release before initial_plant (the profile's "before")
+        from camless_fmu.physics.hydraulic import HydraulicPlant
+        from camless_fmu.physics.piezo import PiezoElectrical
+        from camless_fmu.physics.servo import ServoValve
+
+        pz, sv, hy = PiezoElectrical(cfg.piezo), ServoValve(cfg.servo), HydraulicPlant(cfg.hydraulic)
+        pz.reset(V_in=ctrl.V_in, F_z=0.0)
+        sv.reset(dx_p=pz.dx_p, F_sk=0.0)
+        hy.reset(x_sk=sv.x_sk)
+        sv.F_sk = hy.F_sk
+        pz.reset(V_in=ctrl.V_in, F_z=sv.F_z)
     T = [0.0] * 5
     for k in range(n):
         t = k * Ts

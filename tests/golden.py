@@ -79,7 +79,10 @@ def figures(cfg: ActuatorConfig, cycles: int) -> dict:
     return out
 
 
-def hosted_figures(scheme, order, changes) -> dict:
+def hosted_master(scheme, order, changes):
+    """The master on the FMUs' cores as stand-ins (spec_slave), with plant changes
+    ``{"component.parameter": value}`` (``"controller"``: the controller FMU's model name).
+    Returns (master, {component: model name})."""
     from camless_fmu.cosim.master import Master
     from camless_fmu.cosim.system import DEFAULT_COMPONENTS, Component, auto_connect
     from camless_fmu.fmi.registry import SPECS
@@ -96,8 +99,13 @@ def hosted_figures(scheme, order, changes) -> dict:
     for key, value in changes.items():
         comp, name = key.split(".", 1)
         params[comp][name] = value
+    return Master(slaves, conns, step=20e-6, scheme=scheme, order=order, parameters=params), models
+
+
+def hosted_figures(scheme, order, changes) -> dict:
+    master, _ = hosted_master(scheme, order, changes)
     rec = ["hydraulic.x_v", "lift.x_v_ref", "controller.V_in", "servo.x_p", "hydraulic.p", "hydraulic.v_seat"]
-    r = Master(slaves, conns, step=20e-6, scheme=scheme, order=order, parameters=params).run(0.015, record=rec)
+    r = master.run(0.015, record=rec)
     s = r.signals
     idx = np.linspace(0, len(r.time) - 1, 40).astype(int)
     out = {k.split(".")[1]: [float(s[k][i]) for i in idx] for k in rec}

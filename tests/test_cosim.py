@@ -332,3 +332,17 @@ def test_one_physical_quantity_two_fmus_one_value(fmu_dir):
         validate_system(s)
     s.component("piezo").parameters["K_x"] = 6e7
     validate_system(s)
+
+
+def test_published_benchmark_tables_are_those_of_the_recorded_run():
+    """README and docs/performance.md show the run recorded in benchmarks/bench.json (the
+    figures come from `python benchmarks/bench.py --per-fmu --repeat 3 --json ...`)."""
+    import json
+
+    rows = {r["case"]: r for r in json.loads((ROOT / "benchmarks" / "bench.json").read_text()) if "us_per_step" in r}
+    readme, perf = (ROOT / "README.md").read_text(), (ROOT / "docs" / "performance.md").read_text()
+    for case in ("master-gs", "master-jacobi", "monolithic", "physics", "bare-fmi", "floor"):
+        r = rows[case]
+        cell = f"| {r['us_per_step']:.1f} | {r['rtf']:.3f} |"
+        assert cell in readme, (case, cell)
+        assert f"| {case} |" in perf and cell in perf, (case, cell)

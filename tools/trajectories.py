@@ -29,11 +29,8 @@ def dump(out: str, src: str | None = None) -> int:
     sys.path.insert(0, str(ROOT / "tests"))
     import camless_fmu
     import golden
-    from standins import spec_slave
 
-    from camless_fmu.cosim.master import Master
     from camless_fmu.cosim.monolithic import simulate_monolithic
-    from camless_fmu.cosim.system import DEFAULT_COMPONENTS, Component, auto_connect
     from camless_fmu.fmi.registry import SPECS
 
     print(f"camless_fmu from {Path(camless_fmu.__file__).parent}")
@@ -42,21 +39,10 @@ def dump(out: str, src: str | None = None) -> int:
         stop = round(cycles * 120.0 / cfg.lift.rpm / 20e-6) * 20e-6
         r = simulate_monolithic(cfg, stop_time=stop)
         arrays.update({f"{name}/{k}": v for k, v in r.items() if isinstance(v, np.ndarray)})
-    for name, (scheme, order, changes) in golden.HOSTED.items():
-        changes = dict(changes)
-        models = dict(DEFAULT_COMPONENTS, controller=changes.pop("controller", "CascadeController"))
-        comps = [Component(n, m) for n, m in models.items()]
-        ports = {n: dict(inputs={p.name: p.unit for p in SPECS[m].inputs},
-                         outputs={p.name: p.unit for p in SPECS[m].outputs}) for n, m in models.items()}
-        slaves = [spec_slave(n, SPECS[m]) for n, m in models.items()]
-        conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector)
-                 for c in auto_connect(comps, ports)]
-        params = {n: {} for n in models}
-        for key, value in changes.items():
-            comp, pname = key.split(".", 1)
-            params[comp][pname] = value
+    for name, case in golden.HOSTED.items():
+        master, models = golden.hosted_master(*case)
         rec = [f"{n}.{p.name}" for n, m in models.items() for p in SPECS[m].outputs]
-        r = Master(slaves, conns, step=20e-6, scheme=scheme, order=order, parameters=params).run(0.03, record=rec)
+        r = master.run(0.03, record=rec)
         arrays.update({f"hosted-{name}/{k}": np.asarray(r.signals[k], dtype=float) for k in rec})
     np.savez(out, **arrays)
     print(f"{out}: {len(arrays)} arrays")

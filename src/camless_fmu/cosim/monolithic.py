@@ -26,7 +26,7 @@ from camless_fmu.physics.params import (ControllerParams, HydraulicParams, LiftP
 from camless_fmu.physics.piezo import PiezoElectrical
 from camless_fmu.physics.servo import ServoValve
 
-__all__ = ["ActuatorConfig", "SIGNALS", "simulate_monolithic"]
+__all__ = ["ActuatorConfig", "SIGNALS", "initial_plant", "simulate_monolithic"]
 
 #: Recorded signals (name -> unit), the same names the FMU outputs carry.
 SIGNALS = {
@@ -55,6 +55,19 @@ class ActuatorConfig:
         return cls(self.controller, self.controller_model())
 
 
+def initial_plant(cfg: ActuatorConfig, ctrl):
+    """The three plant cores initialized as the master propagates it: the controller's start
+    voltage (the hold equilibrium by default) -> piezo -> servo -> valve, then the stack force
+    back to the piezo. Returns (piezo, servo, hydraulic)."""
+    pz, sv, hy = PiezoElectrical(cfg.piezo), ServoValve(cfg.servo), HydraulicPlant(cfg.hydraulic)
+    pz.reset(V_in=ctrl.V_in, F_z=0.0)
+    sv.reset(dx_p=pz.dx_p, F_sk=0.0)
+    hy.reset(x_sk=sv.x_sk)
+    sv.F_sk = hy.F_sk
+    pz.reset(V_in=ctrl.V_in, F_z=sv.F_z)
+    return pz, sv, hy
+
+
 def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | None = None,
                         step: float | None = None, record_every: int | None = None,
                         F_ext=None) -> dict:
@@ -79,14 +92,7 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
     if every < 1:
         raise ValueError(f"record_every = {record_every!r} must be a positive number of samples")
     samples = list(range(0, n, every)) + [n]
-    pz, sv, hy = PiezoElectrical(cfg.piezo), ServoValve(cfg.servo), HydraulicPlant(cfg.hydraulic)
-    # initialization as the master propagates it: the controller's start voltage (the hold
-    # equilibrium by default) -> piezo -> servo -> valve, then the stack force back to the piezo
-    pz.reset(V_in=ctrl.V_in, F_z=0.0)
-    sv.reset(dx_p=pz.dx_p, F_sk=0.0)
-    hy.reset(x_sk=sv.x_sk)
-    sv.F_sk = hy.F_sk
-    pz.reset(V_in=ctrl.V_in, F_z=sv.F_z)
+    pz, sv, hy = initial_plant(cfg, ctrl)
     rec = {k: np.empty(len(samples)) for k in SIGNALS}
     rec["time"] = np.array(samples, dtype=float) * Ts
     wall = _time.perf_counter()
