@@ -197,8 +197,11 @@ def _child(name, cycles, fmu_dir):
 
 
 def _run_once(c, a):
-    p = subprocess.run([sys.executable, __file__, "--child", c, "--cycles", str(a.cycles), "--fmus", a.fmus],
-                       capture_output=True, text=True, env=dict(os.environ))
+    # a temporary folder of the child's own, removed after it (fmpy.ssp.simulate_ssp leaves the
+    # FMUs it unpacks behind)
+    with tempfile.TemporaryDirectory(prefix="camless-bench-") as tmp:
+        p = subprocess.run([sys.executable, __file__, "--child", c, "--cycles", str(a.cycles), "--fmus", a.fmus],
+                           capture_output=True, text=True, env=dict(os.environ, TMPDIR=tmp))
     line = [x for x in p.stdout.splitlines() if x.startswith("{")]
     if p.returncode != 0 or not line:
         return dict(case=c, error=(p.stderr.strip().splitlines() or ["failed"])[-1])
