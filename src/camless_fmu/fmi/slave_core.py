@@ -65,8 +65,10 @@ class SpecSlaveCore:
         # inputs and outputs are contiguous blocks of value references (spec.variables())
         self._in_lo, self._in_hi = len(self._param_vrs), len(self._param_vrs) + len(self._in_vrs)
         self._out_lo, self._out_hi = self._in_hi, len(self._vars)
-        assert self._in_vrs == list(range(self._in_lo, self._in_hi))
-        assert self._out_vrs == list(range(self._out_lo, self._out_hi))
+        if (self._in_vrs != list(range(self._in_lo, self._in_hi))
+                or self._out_vrs != list(range(self._out_lo, self._out_hi))):
+            raise RuntimeError(f"{spec.model_name}: the inputs and outputs of a spec must be contiguous "
+                               "blocks of value references after the parameters (FmuSpec.variables)")
         self._h_ok = None          # the last step size the core accepted
         self._real_set = frozenset(i for i, k in enumerate(self._kind) if k == "real")
         self._real_inputs = frozenset(i for i in self._in_vrs if self._kind[i] == "real")

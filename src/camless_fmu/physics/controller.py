@@ -57,7 +57,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
 from camless_fmu.physics.sampling import Sampled
@@ -257,8 +256,7 @@ class CascadeController(Sampled):
              + c_m * v_v + b_m * a_hat + m.V_M * (F_gas + m.T_H * dF_gas)) / d_m
         # The feed-forward part alone (the same law along the reference, s = 0): the smooth
         # part of the demand, whose derivatives the inner law may take.
-        F_ff = (gas_force(m.F_gas_peak, m.x_gas, x_v_ref)
-                if v_v_ref > 0.0 and self.gas_armed and p.gas_feedforward else 0.0)
+        F_ff = self._gas_force(x_v_ref) if v_v_ref > 0.0 else 0.0
         Q_ff = (a_m * j_ref + b_m * a_v_ref + c_m * v_v_ref
                 + m.V_M * (F_ff - m.T_H * F_ff * v_v_ref / m.x_gas)) / d_m
         if not rest or p.dob_in_landing:

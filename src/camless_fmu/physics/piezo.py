@@ -97,7 +97,7 @@ class PiezoElectrical:
             A = [[-(1.0 / p.R_0 + G) / p.C_a, -1.0 / (p.R_0 * p.C_a)],
                  [-1.0 / (p.R_0 * p.C_z), -1.0 / (p.R_0 * p.C_z)]]
             self._flows[r] = AffineFlow(A)
-        # forcing of each region (the same arithmetic as in _forcing)
+        # the forcing of region r is ((V_in / R_0 + r V_h / R_a_low) / C_a, V_in / (R_0 C_z))
         self._w_region = {r: r * p.V_h / p.R_a_low for r in (-1, 0, 1)}
         self._R0_Cz = p.R_0 * p.C_z
         # Preisach mode: R_0 C_z only.
@@ -180,10 +180,6 @@ class PiezoElectrical:
                 return -1
         return 0
 
-    def _forcing(self, r: int, V_in: float):
-        p = self.p
-        return ((V_in / p.R_0 + self._w_region[r]) / p.C_a, V_in / self._R0_Cz)
-
     def step(self, V_in: float, F_z: float, h: float):
         """Advance ``h`` seconds with ``V_in`` and ``F_z`` held (zero-order hold)."""
         p = self.p
@@ -233,10 +229,6 @@ class PiezoElectrical:
             if remaining <= 1e-15:
                 break
         self.V_a, self.V_z = x
-
-    def _region_open(self, V_a: float) -> int:
-        V_h = self.p.V_h
-        return 1 if V_a > V_h else (-1 if V_a < -V_h else 0)
 
     # -- reference right-hand side (for solve_ivp checks) -----------------------------------
     def rhs(self, V_a: float, V_z: float, V_in: float, dF_dt: float = 0.0):

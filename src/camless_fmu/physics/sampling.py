@@ -125,7 +125,7 @@ class Sampled:
         """
         j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / self.Ts
         self.a_ref_prev = a_v_ref
-        rest = x_v_ref <= self._half_band and abs(v_v_ref) < 1e-3
+        rest = self.at_rest(x_v_ref, v_v_ref)
         if t is None:
             return rest, x_v, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p
         return (rest, x_v, j_ref) + self._retime(t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref,
