@@ -1,6 +1,7 @@
 """Cost of the co-simulation: the same system, three engine cycles at 8000 rpm, 20 us.
 
-    python benchmarks/bench.py [--cycles 3] [--json benchmarks/bench.json] [--only NAME,...]
+    python benchmarks/bench.py [--cycles 3] [--repeat 3] [--per-fmu] [--json benchmarks/bench.json] [--docs]
+                               [--only NAME,...]
 
 Each case runs in its own process (so that its peak memory is its own) and reports wall time,
 microseconds per communication step, real-time factor (simulated / wall time) and peak resident
@@ -232,6 +233,64 @@ def _run_cases(cases, a):
     return rows
 
 
+README_LABELS = [("master-gs", "this master, Gauss-Seidel"), ("master-jacobi", "this master, Jacobi"),
+                 ("monolithic", "monolithic (same cores, no FMI, every signal recorded)"),
+                 ("physics", "the physics cores alone (same loop, nothing recorded)"),
+                 ("bare-fmi", "bare FMI loop (raw fmi2 calls)"),
+                 ("floor", "five trivial pythonfmu FMUs (the pythonfmu floor)"),
+                 ("fmpy-ssp", "`fmpy.ssp.simulate_ssp`"), ("libcosim", "libcosim")]
+
+
+def _tables(rows) -> tuple[str, str]:
+    """(README's table, docs/performance.md's tables) of a run's rows."""
+    by = {r["case"]: r for r in rows if "us_per_step" in r}
+    ref, floor = by["master-gs"]["us_per_step"], by["floor"]["us_per_step"]
+    readme = ["| case | µs per step | real-time factor | peak memory [MB] | time / this master | time / floor |",
+              "|---|---|---|---|---|---|"]
+    perf = ["| case | total [s] | loop [s] | µs/step (loop) | real-time factor (loop) | peak memory [MB] | "
+            "loop / master-gs | loop / floor |", "|---|---|---|---|---|---|---|---|"]
+    for case, label in README_LABELS:
+        r = by.get(case)
+        if r is None:
+            continue
+        us = r["us_per_step"]
+        readme.append(f"| {label} | {us:.1f} | {r['rtf']:.3f} | {r['peak_rss'] / 1e6:.0f} | {us / ref:.2f} | "
+                      f"{us / floor:.2f} |")
+        loop = f"{r['loop']:.2f}" if r.get("loop") else "(total)"
+        perf.append(f"| {case} | {r['wall']:.2f} | {loop} | {us:.1f} | {r['rtf']:.3f} | {r['peak_rss'] / 1e6:.0f} | "
+                    f"{us / ref:.2f} | {us / floor:.2f} |")
+    from camless_fmu.cosim.system import DEFAULT_COMPONENTS
+
+    per = [f"| {model} | {by[f'one:{c}']['us_per_step']:.1f} | {by[f'floor:{c}']['us_per_step']:.1f} | "
+           f"{by[f'one:{c}']['us_per_step'] / by[f'floor:{c}']['us_per_step']:.2f} |"
+           for c, model in DEFAULT_COMPONENTS.items() if f"one:{c}" in by and f"floor:{c}" in by]
+    if per:
+        perf += ["", "| FMU alone (inputs at their start values) | us/step | trivial twin us/step | ratio |",
+                 "|---|---|---|---|", *per]
+    summary = (f"The five FMUs cost {by['bare-fmi']['us_per_step'] / floor:.2f}× the floor, the physics alone "
+               f"{by['physics']['us_per_step'] / floor:.2f}× (the monolithic loop with every signal recorded "
+               f"{by['monolithic']['us_per_step'] / floor:.2f}×), the master "
+               f"{ref / by['bare-fmi']['us_per_step']:.2f}× the bare FMI loop.") if "physics" in by else ""
+    return "\n".join(readme) + "\n\n" + summary, "\n".join(perf) + "\n\n" + summary
+
+
+def _splice_docs(rows):
+    """Write the run's tables into README.md and docs/performance.md between their markers."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    readme, perf = _tables(rows)
+    for doc, text in ((root / "README.md", readme), (root / "docs" / "performance.md", perf)):
+        body = doc.read_text()
+        begin, end = "<!-- begin: python benchmarks/bench.py --docs -->", "<!-- end: python benchmarks/bench.py --docs -->"
+        if begin not in body or end not in body:
+            raise SystemExit(f"{doc}: no markers {begin} ... {end}")
+        body = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: f"{begin}\n{text}\n{end}", body,
+                      flags=re.S)
+        doc.write_text(body)
+        print(f"wrote the tables into {doc}")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cycles", type=float, default=3.0)
@@ -240,6 +299,7 @@ def main():
     ap.add_argument("--only")
     ap.add_argument("--per-fmu", action="store_true")
     ap.add_argument("--repeat", type=int, default=3, help="runs per case (the fastest is reported)")
+    ap.add_argument("--docs", action="store_true", help="write the tables into README.md and docs/performance.md")
     ap.add_argument("--child")
     a = ap.parse_args()
     if a.child:
@@ -281,6 +341,8 @@ def main():
                   f"{one['us_per_step'] / tw['us_per_step']:.2f} |")
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=2))
+    if a.docs:
+        _splice_docs(rows)
 
 
 if __name__ == "__main__":

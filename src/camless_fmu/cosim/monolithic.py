@@ -116,11 +116,15 @@ def simulate_monolithic(cfg: ActuatorConfig | None = None, stop_time: float | No
             record(i_rec, ref)
             i_rec += 1
         V = ctrl.sample(ref[0], ref[1], ref[2], hy.x_v, hy.v, sv.x, sv.v)
-        for j in range(n_sub):
-            tj = t + j * step
+        if n_sub == 1 and F_ext is None:
             pz.step(V, sv.F_z, step)
             sv.step(pz.dx_p, hy.F_sk, step)
-            hy.step(sv.x_sk, 0.0 if F_ext is None else F_ext(tj), step)
+            hy.step(sv.x_sk, 0.0, step)
+        else:
+            for j in range(n_sub):
+                pz.step(V, sv.F_z, step)
+                sv.step(pz.dx_p, hy.F_sk, step)
+                hy.step(sv.x_sk, 0.0 if F_ext is None else F_ext(t + j * step), step)
         if not math.isfinite(hy.x_v + sv.x + pz.V_z):
             rec = {k2: v[:i_rec] for k2, v in rec.items()}
             rec["diverged_at"] = (k + 1) * Ts
