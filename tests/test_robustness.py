@@ -147,3 +147,34 @@ def test_the_report_ranges_are_valid_plant_parameters():
         assert 0.5 <= lo < 1.0 < hi <= 2.0, key
     from camless_fmu.analysis.robustness import SWEEP_LIMITS
     assert set(SWEEP_LIMITS) <= {k for k, _, _, _ in PARAMETERS}
+
+
+def _monolithic_plant(plant: dict) -> dict:
+    """One plant of the Monte-Carlo on the monolithic loop (the Gauss-Seidel data flow with the
+    controller first, to the bit): max error [% of the lift] and landing [m/s] (inf: not landed)."""
+    from camless_fmu.physics.params import LiftProfileParams, PiezoElectricalParams, ServoValveParams
+
+    kw = {"hydraulic": {"F_gas_peak": 700.0}, "piezo": {}, "servo": {}}
+    for key, value in plant.items():
+        comp, name = key.split(".", 1)
+        kw[comp][name] = value
+    cfg = ActuatorConfig(piezo=PiezoElectricalParams(**kw["piezo"]), servo=ServoValveParams(**kw["servo"]),
+                         hydraulic=HydraulicParams(**kw["hydraulic"]), lift=LiftProfileParams(rpm=8000.0, lift=8e-3),
+                         model=ControllerModel())
+    r = simulate_monolithic(cfg, stop_time=0.015)
+    event = r["x_v_ref"] > 0.0
+    err = 100.0 * float(np.abs(r["x_v_ref"] - r["x_v"])[event].max()) / 8e-3
+    return err, (float(r["v_seat"].max()) if r["x_v"][-1] <= 0.0 else math.inf)
+
+
+def test_monte_carlo_of_the_report_meets_its_percentiles():
+    """The 200 plants of `camless-fmu report robustness` (the same draw), Gauss-Seidel data flow:
+    95th percentile of the error <= 1.5 % of the lift, of the landing <= 0.2 m/s, every plant
+    landed (the report runs them through the FMUs on Dask; the monolithic loop gives the same
+    figures, docs/results.md)."""
+    res = [_monolithic_plant(p) for p in draw_plants(200)]
+    err = np.array([e for e, _ in res])
+    land = np.array([v for _, v in res])
+    assert np.isfinite(land).all(), int((~np.isfinite(land)).sum())
+    assert np.percentile(err, 95, method="inverted_cdf") <= 1.5
+    assert np.percentile(land, 95, method="inverted_cdf") <= 0.2
