@@ -282,3 +282,29 @@ def test_the_master_unpacks_each_fmu_once_and_leaves_nothing_behind(fmu_dir, tmp
                            env=dict(os.environ, TMPDIR=str(tmp)))
         assert p.returncode == 0, p.stderr[-2000:]
         assert list(tmp.iterdir()) == [], [x.name for x in tmp.iterdir()]
+
+
+def test_two_instances_of_one_fmu_share_its_folder_and_outlive_each_other(fmu_dir):
+    """Two live instances of the same FMU (one unpacked folder, one loaded library) step
+    independently, and the second keeps stepping after the first is freed."""
+    from camless_fmu.cosim.slaves import FmuSlave
+
+    a, b = (FmuSlave(n, fmu_dir / "PiezoElectrical.fmu") for n in ("a", "b"))
+    assert a.unzip_dir == b.unzip_dir
+    for s in (a, b):
+        s.instantiate(0.0, 0.01)
+        s.enter_init()
+        s.exit_init()
+        s.bind(["V_in", "F_z", "t_V_in"], ["V_z"])
+    for s, V in ((a, 80.0), (b, 100.0)):
+        s.set_inputs([V, 0.0, 0.0])
+        for k in range(50):
+            s.do_step(k * 20e-6, 20e-6)
+    V_a, V_b = a.get_outputs()[0], b.get_outputs()[0]
+    assert V_a < V_b - 10.0          # each instance its own state
+    a.terminate()
+    a.free()
+    b.do_step(50 * 20e-6, 20e-6)
+    assert b.get_outputs()[0] == pytest.approx(V_b, abs=0.1)
+    b.terminate()
+    b.free()
