@@ -407,3 +407,22 @@ def test_lift_profile_derivatives_are_consistent():
     assert lp.evaluate(t0 + 0.25 * T)[0] == pytest.approx(8e-3 * u ** 3, rel=1e-12)
     assert lp.evaluate(t0 - 1e-5)[:4] == (0.0, 0.0, 0.0, 0.0)
     assert lp.evaluate(t0 + 1.01 * T)[:4] == (0.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("A", [
+    [[-3.0e3, -1.0e3], [-2.0e3, -2.5e3]],        # real distinct eigenvalues (the piezo's RC network)
+    [[0.0, 1.0], [-4.0e8, -2.0e3]],              # complex eigenvalues (the servo mechanics)
+    [[-1.0e3, 1.0], [0.0, -1.0e3]],              # defective (one eigenvalue twice): expm
+    [[-5.0, -2.0, 0.0], [1.0, -3.0, 0.0], [0.0, 1.0, 0.0]],   # three states with an integrator
+])
+def test_first_component_is_the_first_state_of_the_one_off_step(A):
+    """What the event location evaluates, ``first_component(x, w)(t)``, is
+    ``step_uncached(x, w, t)[0]`` to the bit, on every path of AffineFlow."""
+    from camless_fmu.physics.linear import AffineFlow
+
+    f = AffineFlow(A)
+    n = len(A)
+    x, w = tuple(0.3 * (i + 1) for i in range(n)), tuple(7.0 - 2.0 * i for i in range(n))
+    at = f.first_component(x, w)
+    for t in (1e-9, 3.7e-6, 2e-5, 1e-3):
+        assert at(t) == f.step_uncached(x, w, t)[0], t
