@@ -124,7 +124,10 @@ def fmu_loop(cycles: float, trivial=False, timed=True, profile=None):
                 y = orig(core, u, t, h)
                 acc[3] += pc() - a
                 return y
-            type(s).spec = type(spec)(**{**spec.__dict__, "step": wrapped})
+            if hasattr(s, "_step"):   # the slave's own reference to the adapter's step
+                s._step = wrapped
+            else:                     # a release before it
+                type(s).spec = type(spec)(**{**spec.__dict__, "step": wrapped})
     if profile is not None:
         profile.enable()
     t_all = pc()

@@ -2,6 +2,7 @@
 
 import ast
 import json
+import os
 import subprocess
 import sys
 import zipfile
@@ -65,18 +66,36 @@ def test_no_module_over_about_400_lines():
 @pytest.mark.parametrize("name", sorted(SPECS))
 def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     """The archive lists its own core and the FMI layer; a clean interpreter with only the
-    resources on its path imports the FMU's script and uses every shipped module, and scipy
-    is not among the modules loaded."""
+    resources on its path imports the FMU's script and uses every shipped module (the compiled
+    one where the archive has it for this interpreter, and the ``.py`` when the compiled file's
+    ABI tag is not this interpreter's), and scipy is not among the modules loaded."""
     with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
         shipped = sorted(n[len("resources/"):] for n in z.namelist()
-                         if n.startswith("resources/camless_fmu/") and n.endswith(".py"))
-        size = sum(i.file_size for i in z.infolist() if i.filename.startswith("resources/"))
+                         if n.startswith("resources/camless_fmu/") and not n.endswith("/"))
+        size = sum(i.file_size for i in z.infolist() if i.filename.startswith("resources/")
+                   and i.filename.endswith(".py"))
         z.extractall(tmp_path)
     assert shipped == sorted(runtime_files(name))
     for forbidden in ("cosim/", "analysis/", "cli.py", "registry.py", "build.py"):
         assert not any(forbidden in s for s in shipped), (name, forbidden)
-    assert size < 200_000, f"{name}: {size} bytes of resources"   # measured 69-151 kB
+    assert size < 200_000, f"{name}: {size} bytes of Python in the resources"   # measured 116-181 kB
+    sources = [s for s in shipped if s.endswith(".py")]
+    compiled = {s.split(".")[0] + ".py": s for s in shipped if not s.endswith(".py")}
+    assert set(compiled) <= set(sources), "a compiled module without its .py"
     resources = tmp_path / "resources"
+    used = _modules_used(resources, name, tmp_path)
+    assert used == sorted(compiled.get(s, s) for s in sources), \
+        f"{name}: shipped but not imported: {sorted(set(shipped) - set(used))}"
+    assert _modules_used(resources, name, tmp_path, pure=True) == sources   # CAMLESS_FMU_PURE=1
+    # a Python of another ABI ignores the compiled files: the .py modules run
+    for s in compiled.values():
+        f = resources / s
+        f.rename(f.with_name(f.name.split(".")[0] + ".cpython-399-x86_64-linux-gnu.so"))
+    assert _modules_used(resources, name, tmp_path) == sources
+
+
+def _modules_used(resources, name, tmp_path, pure=False):
+    """The camless_fmu files a clean interpreter loads for the FMU script (relative paths)."""
     script = resources / f"{name}.py"
     code = (
         "import sys, json, runpy\n"
@@ -85,12 +104,15 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
         "mods = sorted(m for m in sys.modules if m.startswith('camless_fmu'))\n"
         "files = sorted(getattr(sys.modules[m], '__file__', '') for m in mods)\n"
         "print(json.dumps(dict(files=files, scipy=any(m == 'scipy' or m.startswith('scipy.') for m in sys.modules))))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    env = {k: v for k, v in os.environ.items() if k != "CAMLESS_FMU_PURE"}
+    if pure:
+        env["CAMLESS_FMU_PURE"] = "1"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120,
+                         env=env)
     assert out.returncode == 0, out.stderr
     info = json.loads(out.stdout.strip().splitlines()[-1])
-    used = sorted(str(Path(f).relative_to(resources)) for f in info["files"])
-    assert used == shipped, f"{name}: shipped but not imported: {sorted(set(shipped) - set(used))}"
     assert not info["scipy"], f"{name} imports scipy at run time"
+    return sorted(str(Path(f).relative_to(resources)) for f in info["files"])
 
 
 def test_own_matrix_exponential_matches_scipy_and_a_40_digit_reference():

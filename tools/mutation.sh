@@ -9,6 +9,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 python3 -m pip install --quiet "mutmut==3.3.1"
 rm -rf mutants
+# mutmut mutates the .py files: the compiled modules beside them (camless_fmu._compiled) must
+# not be what the tests import
+export CAMLESS_FMU_PURE=1
 mutmut run --max-children "${JOBS:-2}" || true
 python3 tools/mutation_report.py > docs/mutation-results.md
 echo "wrote docs/mutation-results.md"

@@ -13,3 +13,8 @@ Layers, each importing only the ones below it:
 """
 
 __version__ = "0.1.0"
+
+from camless_fmu import _compiled  # noqa: E402
+
+if _compiled.pure_requested():
+    _compiled.install_pure_finder()

@@ -13,6 +13,7 @@ interpreter).
 from __future__ import annotations
 
 import ast
+import importlib.machinery
 import logging
 import zipfile
 from xml.etree import ElementTree
@@ -106,8 +107,21 @@ def _closure(todo, seen, script=None) -> dict[str, Path]:
     files = {}
     for name in sorted(seen):
         f = _module_file(name)
-        files["camless_fmu/" + f.relative_to(PACKAGE_DIR).as_posix()] = f
+        for g in (f, _extension_file(f)):
+            if g is not None:
+                files["camless_fmu/" + g.relative_to(PACKAGE_DIR).as_posix()] = g
     return files
+
+
+def _extension_file(source: Path) -> Path | None:
+    """The compiled extension module built from ``source`` for this interpreter, if there is one
+    (``camless_fmu._compiled``): the FMU carries it beside the ``.py``, which a Python of
+    another ABI imports instead."""
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        f = source.with_name(source.stem + suffix)
+        if f.exists():
+            return f
+    return None
 
 
 def _correct_linux_binary(fmu: Path, name: str) -> None:
@@ -170,7 +184,7 @@ def _fmu_matches_spec(path: Path, spec) -> bool:
                 return False
             files = runtime_files(spec.model_name)
             shipped = {n[len("resources/"):] for n in z.namelist()
-                       if n.startswith("resources/camless_fmu/") and n.endswith(".py")}
+                       if n.startswith("resources/camless_fmu/") and not n.endswith("/")}
             if shipped != set(files):
                 return False
             files["_camless_path.py"] = SCRIPTS_DIR / "_camless_path.py"

@@ -50,8 +50,7 @@ class CamlessSlave(SpecSlaveCore, Fmi2Slave):
     def _log_error(self, msg: str) -> None:
         self.log(msg, Fmi2Status.error, "logStatusError")
 
-    def get_real(self, vrs):
-        return self._get_floats(vrs)
+    get_real = SpecSlaveCore._get_floats
 
     def get_integer(self, vrs):
         return self._get_ints(vrs)
@@ -59,8 +58,7 @@ class CamlessSlave(SpecSlaveCore, Fmi2Slave):
     def get_boolean(self, vrs):
         return self._get_bools(vrs)
 
-    def set_real(self, vrs, values):
-        self._set(vrs, values, self._real_set, float)
+    set_real = SpecSlaveCore._set_reals
 
     def set_integer(self, vrs, values):
         self._set(vrs, values, self._int_set | self._bool_set, int)

@@ -50,8 +50,7 @@ class CamlessSlave3(SpecSlaveCore, Fmi3Slave):
     def get_boolean(self, vrs):
         return self._get_bools(vrs)
 
-    def set_float64(self, vrs, values):
-        self._set(vrs, values, self._real_set, float)
+    set_float64 = SpecSlaveCore._set_reals
 
     def set_int32(self, vrs, values):
         self._set(vrs, values, self._int_set, int)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
+from math import isfinite
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -54,6 +55,7 @@ class SpecSlaveCore:
         self.modelName = spec.model_name
         self.description = spec.description
         self._vars = spec.variables()
+        self._step = spec.step     # the adapter's step, looked up once
         # outputs have no start value in the model description; before the first
         # initialization they read 0
         self._vals = [0.0 if v["start"] is None else v["start"] for v in self._vars]
@@ -70,6 +72,9 @@ class SpecSlaveCore:
             raise RuntimeError(f"{spec.model_name}: the inputs and outputs of a spec must be contiguous "
                                "blocks of value references after the parameters (FmuSpec.variables)")
         self._h_ok = None          # the last step size the core accepted
+        self._vrs_ok = None        # the last list of Real inputs set (checked)
+        self._in_slice = slice(self._in_lo, self._in_hi)
+        self._out_slice = slice(self._out_lo, self._out_hi)
         self._real_set = frozenset(i for i, k in enumerate(self._kind) if k == "real")
         self._real_inputs = frozenset(i for i in self._in_vrs if self._kind[i] == "real")
         self._int_set = frozenset(i for i, k in enumerate(self._kind) if k == "int")
@@ -152,14 +157,21 @@ class SpecSlaveCore:
     def get_string(self, vrs):
         raise TypeError(f"{self.modelName} has no String variables (value references {list(vrs)})")
 
+    def _set_reals(self, vrs, values):
+        """Set Real variables. The list of value references a host sets at every step is checked
+        once: when it is that of the last good call (Real inputs only), the values are stored
+        without looking the references up again."""
+        if vrs != self._vrs_ok:
+            if not self._real_inputs.issuperset(vrs):
+                return self._set(vrs, values, self._real_set, float)
+            self._vrs_ok = list(vrs)
+        v = self._vals
+        for vr, x in zip(vrs, values):
+            v[vr] = float(x)
+        self._init_dirty = True
+
     def _set(self, vrs, values, allowed, cast):
         v = self._vals
-        if allowed is self._real_set and self._real_inputs.issuperset(vrs):
-            # the step path: Real inputs (pythonfmu hands over Python floats)
-            for vr, x in zip(vrs, values):
-                v[vr] = float(x)
-            self._init_dirty = True
-            return
         for vr, x in zip(vrs, values):
             if vr not in allowed:
                 self._log_error(f"value reference {vr} is not a variable of this type")
@@ -241,39 +253,52 @@ class SpecSlaveCore:
         changes), off the FMU's time, with a non-finite input, when the core raises, and when
         an output comes out non-finite. The outputs are written only after a good step.
         """
-        if self._failed is not None or self._init_failed is not None or self._core is None:
+        core = self._core
+        if core is None or self._failed is not None or self._init_failed is not None:
             return self._refuse(current_time)
-        if step_size != self._h_ok:
-            if not (step_size > 0.0 and math.isfinite(step_size)):
-                return self._error(f"communication step {step_size!r} s must be positive and finite")
-            check = type(self).spec.check_step
-            if check is not None:
-                try:
-                    check(self._core, step_size)
-                except Exception as e:  # noqa: BLE001 - reported through the FMI logger
-                    return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
-            self._h_ok = step_size
+        if step_size != self._h_ok and not self._accept_step(core, current_time, step_size):
+            return False
         t0 = self._time
-        tol = 1e-9 * (t0 if t0 > 1.0 else (-t0 if t0 < -1.0 else 1.0)) + 1e-15
-        if not -tol <= current_time - t0 <= tol:
-            return self._error(f"doStep at t={current_time!r} s but the FMU is at t={t0!r} s "
-                               "(use fmi2SetFMUstate to go back)")
+        if current_time != t0:
+            tol = 1e-9 * (t0 if t0 > 1.0 else (-t0 if t0 < -1.0 else 1.0)) + 1e-15
+            if not -tol <= current_time - t0 <= tol:
+                return self._error(f"doStep at t={current_time!r} s but the FMU is at t={t0!r} s "
+                                   "(use fmi2SetFMUstate to go back)")
         v = self._vals
-        u = v[self._in_lo:self._in_hi]
-        if not math.isfinite(sum(u)):
-            bad = ", ".join(f"{self._vars[i]['name']} = {v[i]!r}" for i in self._in_vrs
-                            if not math.isfinite(v[i]))
-            return self._error(f"non-finite input at t={current_time:g} s: {bad}")
+        u = v[self._in_slice]
+        if not isfinite(sum(u)):
+            return self._bad_input(current_time)
         try:
-            y = type(self).spec.step(self._core, u, current_time, step_size)
+            y = self._step(core, u, current_time, step_size)
         except Exception as e:  # noqa: BLE001 - reported through the FMI logger
             return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
-        if not math.isfinite(sum(y)):
-            bad = ", ".join(f"{p.name} = {x!r}" for p, x in zip(type(self).spec.outputs, y) if not math.isfinite(x))
-            return self._error(f"non-finite output after the step at t={current_time:g} s: {bad}")
-        v[self._out_lo:self._out_hi] = y
+        if not isfinite(sum(y)):
+            return self._bad_output(current_time, y)
+        v[self._out_slice] = y
         self._time = current_time + step_size
         return True
+
+    def _accept_step(self, core, current_time, step_size) -> bool:
+        """A new communication step size: positive, finite and one the core takes."""
+        if not (step_size > 0.0 and isfinite(step_size)):
+            return self._error(f"communication step {step_size!r} s must be positive and finite")
+        check = type(self).spec.check_step
+        if check is not None:
+            try:
+                check(core, step_size)
+            except Exception as e:  # noqa: BLE001 - reported through the FMI logger
+                return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
+        self._h_ok = step_size
+        return True
+
+    def _bad_input(self, current_time) -> bool:
+        v = self._vals
+        bad = ", ".join(f"{self._vars[i]['name']} = {v[i]!r}" for i in self._in_vrs if not isfinite(v[i]))
+        return self._error(f"non-finite input at t={current_time:g} s: {bad}")
+
+    def _bad_output(self, current_time, y) -> bool:
+        bad = ", ".join(f"{p.name} = {x!r}" for p, x in zip(type(self).spec.outputs, y) if not isfinite(x))
+        return self._error(f"non-finite output after the step at t={current_time:g} s: {bad}")
 
     def _refuse(self, current_time) -> bool:
         if self._failed is None and self._init_failed is not None:

@@ -59,6 +59,7 @@ from typing import NamedTuple
 
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
+from camless_fmu.physics.params.views import ControllerParamsView
 from camless_fmu.physics.sampling import Sampled
 from camless_fmu.physics.timing import NO_STAMP, LoopTiming
 
@@ -93,6 +94,7 @@ class CascadeController(Sampled):
     """The paper's cascade of two sampled Lyapunov laws (Backward or Forward Euler)."""
 
     INPUTS = ("x_v_ref", "v_v_ref", "a_v_ref", "x_v", "v_v", "x_p", "v_p")
+    PARAMS_VIEW = ControllerParamsView
 
     def __init__(self, params: ControllerParams | None = None, model: ControllerModel | None = None):
         self.p = params or ControllerParams()
@@ -146,10 +148,10 @@ class CascadeController(Sampled):
         poles at -omega_obs. Seated (x_v < 1 um) the innovation is off: the seat, not the
         pressure, holds the valve.
         """
-        m, Ts = self.m, self.Ts
+        m, Ts = self._m, self.Ts
         if self.meas_prev is not None:
             xp0, vv0, F0, seated = self.meas_prev
-            Q = self.Q_th_ref if self.p.observer_flow == 0 else m.K_q * (self._k.W_half * (xp0 + x_p) - m.x_sk_null)
+            Q = self.Q_th_ref if self._p.observer_flow == 0 else m.K_q * (self._k.W_half * (xp0 + x_p) - m.x_sk_null)
             v_mean = 0.5 * (vv0 + v_v)
             innov = 0.0 if seated else vv0 - self.v_hat
             dv = (m.V_M * (m.A_AK * self.p_hat - F0) - self.v_hat) / m.T_M + self._L1 * innov
@@ -190,7 +192,7 @@ class CascadeController(Sampled):
         and the measurements (:mod:`camless_fmu.physics.timing`); without ``t`` the data are taken
         as those of the nominal schedule.
         """
-        m, p, Ts = self.m, self.p, self.Ts
+        m, p, Ts = self._m, self._p, self.Ts
         (a_m, b_m, c_m, d_m, lam2, lam_2, kappa, eta_o, _, _, _, _, _, _, _, _, Q_hold, two_band,
          _, _) = self._k
         # Pressure estimate: the model's pressure block driven by the measured servo position
@@ -296,7 +298,7 @@ class CascadeController(Sampled):
         the host shows the lift-off n_v samples late; pulled to over liftoff_pull samples
         through the seated chamber model T_H p' = V_H (Q + d) - p.
         """
-        m, p, Ts = self.m, self.p, self.Ts
+        m, p, Ts = self._m, self._p, self.Ts
         p_est = self.dob.p if p.disturbance_observer else self.p_hat
         scale = (1 + self.timing.n_v) ** -p.liftoff_lag_exponent
         target = scale * m.p_S * (max(x_ref, 0.0) / p.liftoff_lift) ** (1.0 / 3.0)
@@ -315,8 +317,8 @@ class CascadeController(Sampled):
         d = -(F + T_H F') / (A_AK V_H), F' = 0 at lift-off; the observer then follows it as the
         gas leaves (its ramp state). Returns F [N] (0 without the observer).
         """
-        m = self.m
-        if not self.p.disturbance_observer:
+        m = self._m
+        if not self._p.disturbance_observer:
             return 0.0
         ob = self.dob
         F = max(m.A_AK * ob.p, 0.0)
@@ -333,7 +335,7 @@ class CascadeController(Sampled):
         reference velocity and acceleration (differencing the feedback part would amplify the
         measurement content of the outer loop). Default: ``x_ref`` itself.
         """
-        m, p, Ts = self.m, self.p, self.Ts
+        m, p, Ts = self._m, self._p, self.Ts
         (_, _, _, _, _, _, _, _, eta_i, eta_h, kappa, gb_i, neg_c_n, neg_W, half_hold, hold_rate,
          _, _, _, _) = self._k
         x_ff = x_ref if x_ff is None else x_ff

@@ -57,8 +57,15 @@ import numpy as np
 from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.linear import AffineFlow, bisect_event
 from camless_fmu.physics.params import HydraulicParams
+from camless_fmu.physics.params.views import HydraulicView
 
 __all__ = ["HydraulicPlant"]
+
+
+def _landing(flow, x0, w, dt: float) -> float:
+    """When in ``[0, dt]`` the valve position (the flow's third state, from ``x0`` with forcing
+    ``w``) reaches the seat (the event location of :meth:`HydraulicPlant.step`)."""
+    return bisect_event(lambda t: (flow.step_uncached(x0, w, t)[2] if t > 0 else x0[2]), 0.0, dt, tol=1e-11)
 
 
 class HydraulicPlant:
@@ -71,6 +78,7 @@ class HydraulicPlant:
 
     def __init__(self, params: HydraulicParams | None = None):
         self.p = p = params or HydraulicParams()
+        self._p = HydraulicView(p)   # what the step and the outputs read
         A_e = p.A_AK + p.K2Lidx
         self.A_e = A_e
         self.free = AffineFlow([[-1.0 / p.T_H, -p.V_H * A_e / p.T_H, 0.0],
@@ -111,13 +119,13 @@ class HydraulicPlant:
     @property
     def Q_th(self) -> float:
         """Theoretical flow of the servo valve [m3/s] for the held servo position."""
-        return self.K_q * (self.x_sk - self.p.x_sk_null)
+        return self.K_q * (self.x_sk - self._p.x_sk_null)
 
     @property
     def F_sk(self) -> float:
         """Steady flow force on the servo piston along +x_SK [N]."""
-        x_o = self.x_sk - self.p.x_sk_null
-        dp = self.p.p_S - math.copysign(1.0, x_o) * self.pressure
+        x_o = self.x_sk - self._p.x_sk_null
+        dp = self._p.p_S - math.copysign(1.0, x_o) * self.pressure
         return -self.K_ff * x_o * max(dp, 0.0)
 
     @property
@@ -129,27 +137,27 @@ class HydraulicPlant:
             return 0.0
         cycle, peak = self._peak
         if cycle != self.landings:
-            peak = self.p.F_gas_peak * self.gas_scale(self.landings)
+            peak = self._p.F_gas_peak * self.gas_scale(self.landings)
             self._peak = (self.landings, peak)
-        return gas_force(peak, self.p.x_gas, x_v)
+        return gas_force(peak, self._p.x_gas, x_v)
 
     def gas_scale(self, cycle: int) -> float:
         """Cycle-to-cycle factor of the gas force peak, ``1 + gas_variation u``: u uniform in
         [-1, 1], a function of ``gas_seed`` and the cycle (the number of landings so far), so a
         run, a restart from a saved state and every host draw the same sequence."""
-        a = self.p.gas_variation
+        a = self._p.gas_variation
         if a == 0.0:
             return 1.0
-        return 1.0 + a * random.Random(self.p.gas_seed * 1_000_003 + cycle).uniform(-1.0, 1.0)
+        return 1.0 + a * random.Random(self._p.gas_seed * 1_000_003 + cycle).uniform(-1.0, 1.0)
 
     # -- stepping ---------------------------------------------------------------------------
     def _w_free(self, Q: float, F: float):
-        p = self.p
+        p = self._p
         return (p.V_H * Q / p.T_H, p.V_M * F / p.T_M, 0.0)
 
     def step(self, x_sk: float, F_ext: float, h: float):
         """Advance ``h`` seconds with ``x_sk`` and ``F_ext`` held."""
-        p = self.p
+        p = self._p
         self.x_sk, self.F_ext = x_sk, F_ext
         Q = self.K_q * (x_sk - p.x_sk_null)
         remaining = h
@@ -168,7 +176,7 @@ class HydraulicPlant:
             self.gas_armed = False
 
     def _step_seated(self, Q, F_ext, dt, h):
-        p = self.p
+        p = self._p
         F_gas0 = self.gas_force(0.0)
         p_inf = p.V_H * Q
         p_lift = (F_gas0 - F_ext) / p.A_AK
@@ -207,8 +215,7 @@ class HydraulicPlant:
             self.pressure, self.v, self.x_v = x1
             return 0.0
         # Landing inside the step: locate x_v = 0 on the exact solution.
-        t_c = bisect_event(lambda t: (self.free.step_uncached(x0, w, t)[2] if t > 0 else x0[2]),
-                           0.0, dt, tol=1e-11)
+        t_c = _landing(self.free, x0, w, dt)
         xc = self.free.step_uncached(x0, w, t_c) if t_c > 0 else x0
         self.pressure = xc[0]
         self.v_seat = abs(min(xc[1], 0.0))

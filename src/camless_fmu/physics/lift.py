@@ -22,6 +22,7 @@ acceleration 5.2 km/s^2, peak deceleration 6.5 km/s^2 at full lift.
 from __future__ import annotations
 
 from camless_fmu.physics.params import LiftProfileParams
+from camless_fmu.physics.params.views import LiftView
 
 __all__ = ["LiftProfile"]
 
@@ -31,6 +32,7 @@ class LiftProfile:
 
     def __init__(self, params: LiftProfileParams | None = None):
         self.p = p = params or LiftProfileParams()
+        self._p = LiftView(p)   # what evaluate reads
         self.deg_per_s = 6.0 * p.rpm
         self.T = p.duration / self.deg_per_s
 
@@ -48,7 +50,7 @@ class LiftProfile:
         return (self.deg_per_s * t) % 720.0
 
     def evaluate(self, t: float):
-        p = self.p
+        p = self._p
         theta = self.deg_per_s * t
         crank = theta % 720.0
         phase = (theta - p.opening_angle) % 720.0

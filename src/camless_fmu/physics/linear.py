@@ -102,7 +102,7 @@ class AffineFlow:
         self.A = np.array(A, dtype=float)
         self.n = self.A.shape[0]
         self._cached = self._make_cache()
-        self._last_h, self._last = None, None
+        self._last_h, self._last = math.nan, None   # no step length yet (nan equals none)
         # Eigen-decomposition for steps of arbitrary length (event location): A = V diag(l) V^-1.
         # Used when V is well conditioned; defective or nearly defective matrices use expm.
         lam, V = np.linalg.eig(self.A)
@@ -161,10 +161,7 @@ class AffineFlow:
             return (a * x0 + b * x1 + c * x2 + (A * w0 + B * w1 + C * w2),
                     d * x0 + e * x1 + f * x2 + (D * w0 + E * w1 + F * w2),
                     g * x0 + k * x1 + m * x2 + (G * w0 + K * w1 + M * w2))
-        return tuple(
-            sum(Phi[i][j] * x[j] for j in range(n)) + sum(Gam[i][j] * w[j] for j in range(n))
-            for i in range(n)
-        )
+        return _step_n(Phi, Gam, x, w, n)
 
     def first_component(self, x, w):
         """``t -> step_uncached(x, w, t)[0]`` for one start ``x`` and forcing ``w`` (the same
@@ -211,6 +208,14 @@ class AffineFlow:
         M[:n, n:] = np.eye(n) * h
         E = expm(M)
         return tuple(float(v) for v in E[:n, :n] @ np.asarray(x) + E[:n, n:] @ np.asarray(w))
+
+
+def _step_n(Phi, Gam, x, w, n):
+    """``Phi x + Gamma w`` for any number of states, each row summed left to right."""
+    return tuple(
+        sum(Phi[i][j] * x[j] for j in range(n)) + sum(Gam[i][j] * w[j] for j in range(n))
+        for i in range(n)
+    )
 
 
 def bisect_event(g, t_lo: float, t_hi: float, tol: float = 1e-12, max_iter: int = 60) -> float:

@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from camless_fmu.physics.linear import expm
+from camless_fmu.physics.params.views import ModelView
 
 __all__ = ["FlowDisturbanceObserver", "discrete_eso", "eso_gains"]
 
@@ -88,6 +89,7 @@ class FlowDisturbanceObserver:
 
     def __init__(self, m, omega: float, Ts: float, d_max: float, order: int = 1):
         self.m, self.Ts, self.d_max, self.order = m, Ts, d_max, order
+        self._m = ModelView(m)   # what the updates read
         self.A_e = m.A_AK + m.K2Lidx
         self._gains = {}
         self.omega = None
@@ -129,7 +131,7 @@ class FlowDisturbanceObserver:
         then correct with the velocity measured at its end."""
         if self.order == 2:
             return self._update_sampled(Q_m, v_meas, F_m, seated)
-        m, Ts = self.m, self.Ts
+        m, Ts = self._m, self.Ts
         v, p, d = self.v, self.p, self.d
         v1 = v + Ts * (m.V_M * (m.A_AK * p - F_m) - v) / m.T_M
         p1 = p + Ts * (m.V_H * (Q_m + d - self.A_e * v) - p) / m.T_H
@@ -145,7 +147,7 @@ class FlowDisturbanceObserver:
     def _update_sampled(self, Q_m: float, v_meas: float, F_m: float, seated: bool):
         """``x1 = Phi x + Gamma u``, then ``x+ = x1 + L (v - v1)`` (:func:`discrete_eso`),
         unrolled; each row summed left to right as ``sum(Phi_ij x_j) + G_0 Q_m + G_1 F_m``."""
-        m = self.m
+        m = self._m
         if seated:
             # the valve does not move: only the chamber pressure evolves (exactly, v = 0)
             g = self._seat_decay

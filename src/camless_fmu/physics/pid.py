@@ -5,6 +5,7 @@ from __future__ import annotations
 from camless_fmu.physics.controller import CascadeController
 from camless_fmu.physics.sampling import Sampled
 from camless_fmu.physics.params import ControllerModel, PIDParams
+from camless_fmu.physics.params.views import PIDParamsView
 from camless_fmu.physics.timing import NO_STAMP
 
 __all__ = ["PIDCascadeController"]
@@ -21,6 +22,7 @@ class PIDCascadeController(Sampled):
     """
 
     INPUTS = CascadeController.INPUTS
+    PARAMS_VIEW = PIDParamsView
 
     def __init__(self, params: PIDParams | None = None, model: ControllerModel | None = None):
         self.p = params or PIDParams()

@@ -41,6 +41,7 @@ import numpy as np
 
 from camless_fmu.physics.linear import AffineFlow, bisect_event
 from camless_fmu.physics.params import PiezoElectricalParams
+from camless_fmu.physics.params.views import PiezoView
 
 __all__ = ["PiezoElectrical", "PreisachOperator"]
 
@@ -81,6 +82,17 @@ class PreisachOperator:
         return float(self.V_max * np.dot(self.weight, self.state))
 
 
+def _crossing(flow, x0, w, bound: float, remaining: float) -> float:
+    """When in ``[0, remaining]`` the flow's first state, from ``x0`` with forcing ``w``, reaches
+    ``bound`` (the event location of :meth:`PiezoElectrical.step`)."""
+    V_a_at = flow.first_component(x0, w)
+
+    def g(t):
+        return V_a_at(t) - bound if t > 0 else x0[0] - bound
+
+    return bisect_event(g, 0.0, remaining, tol=1e-11)
+
+
 class PiezoElectrical:
     """Steppable electrical stage of the piezo stack.
 
@@ -90,6 +102,7 @@ class PiezoElectrical:
 
     def __init__(self, params: PiezoElectricalParams | None = None):
         self.p = p = params or PiezoElectricalParams()
+        self._p = PiezoView(p)   # what the step reads
         self._flows = {}
         G0 = 1.0 / p.R_a_high
         for r in (-1, 0, 1):
@@ -154,26 +167,26 @@ class PiezoElectrical:
     def i(self) -> float:
         """Current drawn from the source [A]."""
         if self.preisach is not None:
-            return (self.V_in - self.V_z) / self.p.R_0
-        return (self.V_in - self.V_a - self.V_z) / self.p.R_0
+            return (self.V_in - self.V_z) / self._p.R_0
+        return (self.V_in - self.V_a - self.V_z) / self._p.R_0
 
     @property
     def dx_p(self) -> float:
         """Free stroke of the stack [m], eq. (4) (through the Preisach operator in that mode)."""
         if self.preisach is not None:
-            return self.p.D_x * self.preisach.output()
-        return self.p.D_x * self.V_z
+            return self._p.D_x * self.preisach.output()
+        return self._p.D_x * self.V_z
 
     # -- stepping -------------------------------------------------------------------------
     def _region(self, V_a: float, V_z: float, V_in: float) -> int:
-        V_h = self.p.V_h
+        V_h = self._p.V_h
         if V_a > V_h:
             return 1
         if V_a < -V_h:
             return -1
         if V_a == V_h or V_a == -V_h:
             # On a boundary the vector field is continuous: go where it points.
-            dVa = ((V_in - V_a - V_z) / self.p.R_0 - V_a / self.p.R_a_high) / self.p.C_a
+            dVa = ((V_in - V_a - V_z) / self._p.R_0 - V_a / self._p.R_a_high) / self._p.C_a
             if V_a == V_h and dVa > 0:
                 return 1
             if V_a == -V_h and dVa < 0:
@@ -182,7 +195,7 @@ class PiezoElectrical:
 
     def step(self, V_in: float, F_z: float, h: float):
         """Advance ``h`` seconds with ``V_in`` and ``F_z`` held (zero-order hold)."""
-        p = self.p
+        p = self._p
         # Back charge: impulse from the change of the held force.
         self.V_z += p.D_y * (F_z - self.F_prev) / p.C_z
         self.F_prev = F_z
@@ -215,12 +228,7 @@ class PiezoElectrical:
             else:
                 bound = r_end * V_h      # entering a clamp region
             x0 = x
-            V_a_at = flow.first_component(x0, w)
-
-            def g(t, x0=x0, V_a_at=V_a_at, bound=bound):
-                return V_a_at(t) - bound if t > 0 else x0[0] - bound
-
-            t_c = bisect_event(g, 0.0, remaining, tol=1e-11)
+            t_c = _crossing(flow, x0, w, bound, remaining)
             x_c = flow.step_uncached(x0, w, t_c) if t_c > 0 else x0
             x = (bound, x_c[1])
             remaining -= t_c

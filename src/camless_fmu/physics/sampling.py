@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from camless_fmu.physics.gas import gas_force
+from camless_fmu.physics.params.views import ModelView, StageView
 from camless_fmu.physics.timing import InnerPredictor, LoopTiming, OuterPredictor, advance_reference
 
 __all__ = ["Sampled"]
@@ -20,11 +21,16 @@ class Sampled:
 
     #: inputs after the seven of the laws: the time stamps of the reference and the measurements
     STAMPS = ("t_ref", "t_x_sk", "t_x_v")
-    #: what the valve prediction over the loop delay adds to the model's flow: an estimated
-    #: flow disturbance [m3/s]
-    pred_d = 0.0
+    #: the view of the law's parameter record (:mod:`camless_fmu.physics.params.views`)
+    PARAMS_VIEW = StageView
 
     def _init_sampling(self, Ts: float):
+        """Views of the records for the step path, the grid, the timing and the predictors."""
+        self._m = ModelView(self.m)
+        self._p = type(self).PARAMS_VIEW(self.p)
+        #: what the valve prediction over the loop delay adds to the model's flow: an
+        #: estimated flow disturbance [m3/s]
+        self.pred_d = 0.0
         self.Ts = Ts
         self.k = 0            # samples taken
         self.V_in = 0.0
@@ -70,20 +76,20 @@ class Sampled:
     def gas_model(self, x_v: float, v_ref: float) -> float:
         """Modelled gas force: armed while seated, applied while the reference opens the valve,
         dropped once the reference closes it."""
-        m = self.m
+        m = self._m
         if x_v <= 1e-6 and v_ref >= 0.0:
             self.gas_armed = True
         elif v_ref < 0.0:
             self.gas_armed = False
         # only while the reference opens the valve: in the dwell and the landing a noisy reading
         # near the seat would otherwise re-arm 600 N of feed-forward that holds the valve open
-        if not (self.gas_armed and self.p.gas_feedforward) or v_ref <= 0.0:
+        if not (self.gas_armed and self._p.gas_feedforward) or v_ref <= 0.0:
             return 0.0
         return gas_force(m.F_gas_peak, m.x_gas, x_v)
 
     def _gas_force(self, x: float) -> float:
-        m = self.m
-        if not (self.gas_armed and self.p.gas_feedforward):
+        m = self._m
+        if not (self.gas_armed and self._p.gas_feedforward):
             return 0.0
         return gas_force(m.F_gas_peak, m.x_gas, x)
 
@@ -156,7 +162,7 @@ class Sampled:
         path = self.predictor.predict(x_p, v_p, self.y_hist, tm.n_p)
         if tm.n_v:
             # the servo positions the valve sees until the command acts: measured, then predicted
-            W = self.m.W
+            W = self._m.W
             x_sk = [W * x_p] + [W * xp for xp, _ in path]
             x_sk += [x_sk[-1]] * (tm.n_v - len(x_sk))
             x_v, v_v, a_v = self.outer_predictor.predict(x_v, v_v, a_v, F_gas, x_sk[:tm.n_v], self.pred_d)
@@ -183,20 +189,20 @@ class Sampled:
         if self.y_play is None:
             self.y_play = 0.0
         if self.holding:
-            if self.p.hold_branch == 1:
+            if self._p.hold_branch == 1:
                 self.q = 1
         elif u > self.y_play + self._deadband:
             self.q = 1
         elif u < self.y_play - self._deadband:
             self.q = 2
-        if not self.p.hysteresis_compensation:
+        if not self._p.hysteresis_compensation:
             return u
         return u + self._Vh if self.q == 1 else u - (-1) ** self.q * self._Vh
 
     def _drive(self, u: float) -> float:
         """The output stage of both laws: hysteresis switching (:meth:`_compensate`), voltage
         limits, the modelled band (:meth:`_track_play`), the sample count."""
-        p = self.p
+        p = self._p
         V = self._compensate(u)
         V_sat = p.V_min if V < p.V_min else (p.V_max if V > p.V_max else V)
         y = self._track_play(V_sat)

@@ -29,6 +29,7 @@ import numpy as np
 
 from camless_fmu.physics.linear import AffineFlow
 from camless_fmu.physics.params import ServoValveParams
+from camless_fmu.physics.params.views import ServoView
 
 __all__ = ["ServoValve"]
 
@@ -43,6 +44,7 @@ class ServoValve:
 
     def __init__(self, params: ServoValveParams | None = None):
         self.p = p = params or ServoValveParams()
+        self._p = ServoView(p)   # what the step and the outputs read
         self.flow = AffineFlow([[0.0, 1.0], [-p.c_n / p.a_n, -p.b_n / p.a_n]])
         self.reset()
 
@@ -67,25 +69,25 @@ class ServoValve:
 
     @property
     def x_sk(self) -> float:
-        return self.p.W * self.x
+        return self._p.W * self.x
 
     @property
     def v_sk(self) -> float:
-        return self.p.W * self.v
+        return self._p.W * self.v
 
     @property
     def F_z(self) -> float:
         """Force in the stack [N], K_x (dx_p - x), with the free stroke held over the last step."""
-        return self.p.K_x * (self.dx_p - self.x)
+        return self._p.K_x * (self.dx_p - self.x)
 
     @property
     def F_load(self) -> float:
         """Hydraulic force on the servo piston referred to the piezo [N]: W F_sk."""
-        return self.p.W * self.F_sk
+        return self._p.W * self.F_sk
 
     def step(self, dx_p: float, F_sk: float, h: float):
         """Advance ``h`` seconds with ``dx_p`` and ``F_sk`` held."""
-        p = self.p
+        p = self._p
         self.dx_p, self.F_sk = dx_p, F_sk
         self.x, self.v = self.flow.step((self.x, self.v), (0.0, (p.K_x * dx_p + p.W * F_sk) / p.a_n), h)
 

@@ -37,6 +37,7 @@ nominal and the reference is one step late (see docs/model.md).
 from __future__ import annotations
 
 from camless_fmu.physics.linear import AffineFlow
+from camless_fmu.physics.params.views import ModelView
 
 __all__ = ["LoopTiming", "InnerPredictor", "OuterPredictor", "advance_reference", "NO_STAMP"]
 
@@ -120,11 +121,12 @@ class OuterPredictor:
 
     def __init__(self, m, Ts: float):
         self.m, self.Ts = m, Ts
+        self._m = ModelView(m)   # what predict reads
         self.A_e = m.A_AK + m.K2Lidx
 
     def predict(self, x: float, v: float, a: float, F: float, x_sk_seq, d: float = 0.0):
         """``d`` [m3/s] is the estimated flow disturbance, added to the modelled flow."""
-        m, h = self.m, self.Ts / self.SUBSTEPS
+        m, h = self._m, self.Ts / self.SUBSTEPS
         g = m.V_M * m.A_AK * m.V_H / m.T_H
         for x_sk in x_sk_seq:
             Q = m.K_q * (x_sk - m.x_sk_null) + d
