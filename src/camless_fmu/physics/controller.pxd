@@ -9,7 +9,7 @@ cdef class CascadeController(Sampled):
     cdef public object _k, x_land, meas_prev, p_charge, _dob_nv
     cdef public FlowDisturbanceObserver dob
     cdef public list xp_hist
-    cdef public double v_p_ref_prev, p_hat, v_hat, e_int, e_hold, ex_int, d_hat, F_liftoff, _L1, _L2
+    cdef public double v_p_ref_prev, v_hat, e_int, e_hold, ex_int, d_hat, F_liftoff, _L1, _L2
     cdef public bint charging
 
     @cython.locals(m=ModelView, Ts=double, Q=double, v_mean=double, innov=double, dv=double, dp=double,

@@ -12,3 +12,23 @@ cdef class AffineFlow:
                    K=double, M=double, x0=double, x1=double, x2=double, w0=double, w1=double, w2=double)
     cpdef tuple step(self, x, w, double h)
 
+    @cython.locals(l1=double, l2=double, v00=double, v01=double, v10=double, v11=double, i00=double,
+                   i01=double, i10=double, i11=double, e1=double, e2=double, c1=double, c2=double,
+                   x0=double, x1=double, w0=double, w1=double)
+    cpdef tuple _step_uncached2(self, x, w, double h)
+
+
+cdef class Scalar:
+    cdef public object f
+    cpdef double value(self, double t)
+
+cdef class _FirstComponent(Scalar):
+    cdef public double l1, l2, v00, v01, z1, z2, g1, g2, x0, bound
+
+    @cython.locals(e1=double, e2=double)
+    cpdef double value_at(self, double t)
+
+    cpdef double value(self, double t)
+
+@cython.locals(g_lo=double, g_hi=double, t=double, g_t=double, side=int)
+cpdef double _bisect(Scalar g, double t_lo, double t_hi, double tol, int max_iter)

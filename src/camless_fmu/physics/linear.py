@@ -169,15 +169,26 @@ class AffineFlow:
         evaluates many times."""
         if self._eig2 is None:
             return lambda t: self.step_uncached(x, w, t)[0]
-        l1, l2, v00, v01, _, _, i00, i01, i10, i11 = self._eig2
-        z1, z2 = i00 * x[0] + i01 * x[1], i10 * x[0] + i11 * x[1]
-        g1, g2 = i00 * w[0] + i01 * w[1], i10 * w[0] + i11 * w[1]
-        exp = math.exp
+        return _FirstComponent(self._eig2, x, w, 0.0).value_at
 
-        def x0_at(t):
-            e1, e2 = exp(l1 * t), exp(l2 * t)
-            return v00 * (e1 * z1 + (e1 - 1.0) / l1 * g1) + v01 * (e2 * z2 + (e2 - 1.0) / l2 * g2)
-        return x0_at
+    def crossing(self, x, w, bound: float):
+        """The event function ``g(t) = first_component(x, w)(t) - bound`` for ``t > 0`` and
+        ``x[0] - bound`` at the start, for :func:`bisect_event`."""
+        if self._eig2 is None:
+            first = self.first_component(x, w)
+            x0 = x[0]
+            return lambda t: first(t) - bound if t > 0 else x0 - bound
+        return _FirstComponent(self._eig2, x, w, bound)
+
+    def _step_uncached2(self, x, w, h: float):
+        """:meth:`step_uncached` of two states with real, distinct, non-zero eigenvalues."""
+        l1, l2, v00, v01, v10, v11, i00, i01, i10, i11 = self._eig2
+        x0, x1 = x
+        w0, w1 = w
+        e1, e2 = math.exp(l1 * h), math.exp(l2 * h)
+        c1 = e1 * (i00 * x0 + i01 * x1) + (e1 - 1.0) / l1 * (i00 * w0 + i01 * w1)
+        c2 = e2 * (i10 * x0 + i11 * x1) + (e2 - 1.0) / l2 * (i10 * w0 + i11 * w1)
+        return (v00 * c1 + v01 * c2, v10 * c1 + v11 * c2)
 
     def step_uncached(self, x, w, h: float):
         """As :meth:`step` for a one-off ``h`` (event location), without filling the cache.
@@ -187,11 +198,7 @@ class AffineFlow:
         """
         n = self.n
         if self._eig2 is not None:
-            l1, l2, v00, v01, v10, v11, i00, i01, i10, i11 = self._eig2
-            e1, e2 = math.exp(l1 * h), math.exp(l2 * h)
-            c1 = e1 * (i00 * x[0] + i01 * x[1]) + (e1 - 1.0) / l1 * (i00 * w[0] + i01 * w[1])
-            c2 = e2 * (i10 * x[0] + i11 * x[1]) + (e2 - 1.0) / l2 * (i10 * w[0] + i11 * w[1])
-            return (v00 * c1 + v01 * c2, v10 * c1 + v11 * c2)
+            return self._step_uncached2(x, w, h)
         if self._eig is not None:
             lam, V, Vi = self._eig
             z0 = [sum(Vi[i][j] * x[j] for j in range(n)) for i in range(n)]
@@ -218,12 +225,51 @@ def _step_n(Phi, Gam, x, w, n):
     )
 
 
+class Scalar:
+    """A scalar function of time ``value(t)``: what :func:`bisect_event` evaluates."""
+
+    def __init__(self, f):
+        self.f = f
+
+    def value(self, t: float) -> float:
+        return self.f(t)
+
+
+class _FirstComponent(Scalar):
+    """The first state of a two-state flow with real, distinct, non-zero eigenvalues, from ``x``
+    with the forcing ``w``, minus ``bound`` (:meth:`AffineFlow.crossing`)::
+
+        x_0(t) = v00 (e1 z1 + (e1 - 1) / l1 g1) + v01 (e2 z2 + (e2 - 1) / l2 g2),  e = exp(l t)
+
+    with the projections z = V^-1 x and g = V^-1 w computed once (the arithmetic of
+    :meth:`AffineFlow.step_uncached`, so the same bits)."""
+
+    def __init__(self, eig2, x, w, bound: float):
+        self.l1, self.l2, self.v00, self.v01, _, _, i00, i01, i10, i11 = eig2
+        self.z1, self.z2 = i00 * x[0] + i01 * x[1], i10 * x[0] + i11 * x[1]
+        self.g1, self.g2 = i00 * w[0] + i01 * w[1], i10 * w[0] + i11 * w[1]
+        self.x0, self.bound = x[0], bound
+
+    def value_at(self, t: float) -> float:
+        e1, e2 = math.exp(self.l1 * t), math.exp(self.l2 * t)
+        return (self.v00 * (e1 * self.z1 + (e1 - 1.0) / self.l1 * self.g1)
+                + self.v01 * (e2 * self.z2 + (e2 - 1.0) / self.l2 * self.g2))
+
+    def value(self, t: float) -> float:
+        return self.value_at(t) - self.bound if t > 0 else self.x0 - self.bound
+
+
 def bisect_event(g, t_lo: float, t_hi: float, tol: float = 1e-12, max_iter: int = 60) -> float:
     """Time in ``[t_lo, t_hi]`` where the scalar ``g`` changes sign (``g(t_lo) * g(t_hi) <= 0``).
 
     Regula falsi with the Illinois modification, falling back on bisection; ``tol`` in seconds.
+    ``g`` is a callable or a :class:`Scalar`.
     """
-    g_lo, g_hi = g(t_lo), g(t_hi)
+    return _bisect(g if isinstance(g, Scalar) else Scalar(g), t_lo, t_hi, tol, max_iter)
+
+
+def _bisect(g, t_lo, t_hi, tol, max_iter):
+    g_lo, g_hi = g.value(t_lo), g.value(t_hi)
     if g_lo == 0.0:
         return t_lo
     if g_hi == 0.0:
@@ -235,7 +281,7 @@ def bisect_event(g, t_lo: float, t_hi: float, tol: float = 1e-12, max_iter: int 
         t = (t_lo * g_hi - t_hi * g_lo) / (g_hi - g_lo)
         if not (t_lo < t < t_hi):
             t = 0.5 * (t_lo + t_hi)
-        g_t = g(t)
+        g_t = g.value(t)
         if g_t == 0.0:
             return t
         if (g_t > 0) == (g_hi > 0):

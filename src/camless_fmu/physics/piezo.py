@@ -85,12 +85,7 @@ class PreisachOperator:
 def _crossing(flow, x0, w, bound: float, remaining: float) -> float:
     """When in ``[0, remaining]`` the flow's first state, from ``x0`` with forcing ``w``, reaches
     ``bound`` (the event location of :meth:`PiezoElectrical.step`)."""
-    V_a_at = flow.first_component(x0, w)
-
-    def g(t):
-        return V_a_at(t) - bound if t > 0 else x0[0] - bound
-
-    return bisect_event(g, 0.0, remaining, tol=1e-11)
+    return bisect_event(flow.crossing(x0, w, bound), 0.0, remaining, tol=1e-11)
 
 
 class PiezoElectrical:

@@ -13,7 +13,7 @@ cdef class Sampled:
     cdef public OuterPredictor outer_predictor
     cdef public list y_hist
     cdef public double Ts, V_in, _Vh, _deadband, _half_band, Q_th_ref, x_sk_ref, x_p_ref, s_outer, s_inner
-    cdef public double F_gas_model, pred_d
+    cdef public double F_gas_model, pred_d, p_hat
     cdef public long k
     cdef public int q
     cdef public bint gas_armed, saturated, holding
@@ -43,3 +43,9 @@ cdef class Sampled:
 
     @cython.locals(Vh=double, y=double)
     cpdef double _track_play(self, double V)
+
+    cpdef double sample(self, double x_v_ref, double v_v_ref, double a_v_ref, double x_v, double v_v,
+                        double x_p, double v_p, double t_ref=*, double t_x_sk=*, double t_x_v=*, t=*)
+
+    @cython.locals(n=double)
+    cpdef bint on_grid(self, double t)

@@ -11,7 +11,7 @@ import math
 
 from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.params.views import ModelView, StageView
-from camless_fmu.physics.timing import InnerPredictor, LoopTiming, OuterPredictor, advance_reference
+from camless_fmu.physics.timing import NO_STAMP, InnerPredictor, LoopTiming, OuterPredictor, advance_reference
 
 __all__ = ["Sampled"]
 
@@ -226,6 +226,12 @@ class Sampled:
             y = V + Vh
         self.y_play = y
         return y
+
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
+               t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
+        """One sample: measurements and reference at t_k in, drive voltage V_in(k) out (each
+        law's own; see :meth:`CascadeController.sample`)."""
+        raise NotImplementedError(f"{type(self).__name__} has no law")
 
     def on_grid(self, t: float) -> bool:
         """True when ``t`` is a sampling instant (to 1e-6 of a sample)."""

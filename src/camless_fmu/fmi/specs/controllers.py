@@ -45,7 +45,7 @@ def _ctrl_check(c, h):
 def _ctrl_step(c, u, t, h):
     k = c.ctrl
     if k.on_grid(t - c.t0):
-        k.sample(*u, t=t)
+        k.sample(u[0], u[1], u[2], u[3], u[4], u[5], u[6], u[7], u[8], u[9], t)
         c.t_V_in = t
     return _ctrl_read(c)
 
