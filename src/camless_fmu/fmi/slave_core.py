@@ -40,6 +40,11 @@ def hold_script_namespace(namespace: dict) -> None:
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
 
 
+def _finite(x: float) -> bool:
+    """``math.isfinite(x)``: ``x - x`` is 0 for a finite float and NaN otherwise."""
+    return x - x == 0.0
+
+
 class SpecSlaveCore:
     """The FMI-version-independent part of a slave driven by the class attribute ``spec``.
 
@@ -71,7 +76,7 @@ class SpecSlaveCore:
                 or self._out_vrs != list(range(self._out_lo, self._out_hi))):
             raise RuntimeError(f"{spec.model_name}: the inputs and outputs of a spec must be contiguous "
                                "blocks of value references after the parameters (FmuSpec.variables)")
-        self._h_ok = None          # the last step size the core accepted
+        self._h_ok = math.nan      # the last step size the core accepted (none yet)
         self._vrs_ok = None        # the last list of Real inputs set (checked)
         self._in_slice = slice(self._in_lo, self._in_hi)
         self._out_slice = slice(self._out_lo, self._out_hi)
@@ -228,7 +233,7 @@ class SpecSlaveCore:
             y = spec.read(self._core)
             self._initialize_check(y)
             self._write_outputs(y)
-            self._h_ok = None
+            self._h_ok = math.nan
             self._init_failed = None
         except Exception as e:  # noqa: BLE001 - reported through the FMI logger
             self._core = None
@@ -266,13 +271,13 @@ class SpecSlaveCore:
                                    "(use fmi2SetFMUstate to go back)")
         v = self._vals
         u = v[self._in_slice]
-        if not isfinite(sum(u)):
+        if not _finite(sum(u)):
             return self._bad_input(current_time)
         try:
             y = self._step(core, u, current_time, step_size)
         except Exception as e:  # noqa: BLE001 - reported through the FMI logger
             return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
-        if not isfinite(sum(y)):
+        if not _finite(sum(y)):
             return self._bad_output(current_time, y)
         v[self._out_slice] = y
         self._time = current_time + step_size
