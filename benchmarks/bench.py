@@ -38,7 +38,11 @@ import tempfile
 import time
 from pathlib import Path
 
-CASES = ["master-gs", "master-jacobi", "monolithic", "physics", "bare-fmi", "floor", "fmpy-ssp", "libcosim"]
+CASES = ["master-gs", "master-jacobi", "monolithic", "physics", "bare-fmi", "floor", "fmpy-ssp", "libcosim",
+         "pure:physics", "pure:bare-fmi"]
+#: a case ``pure:<case>`` runs ``<case>`` with ``CAMLESS_FMU_PURE=1``: every camless_fmu module
+#: from its .py, the compiled step path (camless_fmu._compiled) unused, in the host and the FMUs
+PURE = "pure:"
 
 TRIVIAL = '''from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 
@@ -190,7 +194,10 @@ def _bare(system, conns, n):
 def _child(name, cycles, fmu_dir):
     wall, n, loop = _case(name, cycles, fmu_dir)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    print(json.dumps(dict(case=name, wall=wall, loop=loop, steps=n, peak_rss=peak)), flush=True)
+    from camless_fmu._compiled import compiled_modules
+
+    compiled = all(compiled_modules().values())   # the step path of this process (and its FMUs)
+    print(json.dumps(dict(case=name, wall=wall, loop=loop, steps=n, peak_rss=peak, compiled=compiled)), flush=True)
     from camless_fmu.cosim.slaves import remove_extracted
 
     remove_extracted()
@@ -201,12 +208,17 @@ def _run_once(c, a):
     # a temporary folder of the child's own, removed after it (fmpy.ssp.simulate_ssp leaves the
     # FMUs it unpacks behind)
     with tempfile.TemporaryDirectory(prefix="camless-bench-") as tmp:
-        p = subprocess.run([sys.executable, __file__, "--child", c, "--cycles", str(a.cycles), "--fmus", a.fmus],
-                           capture_output=True, text=True, env=dict(os.environ, TMPDIR=tmp))
+        env = dict(os.environ, TMPDIR=tmp)
+        env.pop("CAMLESS_FMU_PURE", None)
+        if c.startswith(PURE):
+            env["CAMLESS_FMU_PURE"] = "1"
+        p = subprocess.run([sys.executable, __file__, "--child", c.removeprefix(PURE), "--cycles", str(a.cycles),
+                            "--fmus", a.fmus], capture_output=True, text=True, env=env)
     line = [x for x in p.stdout.splitlines() if x.startswith("{")]
     if p.returncode != 0 or not line:
         return dict(case=c, error=(p.stderr.strip().splitlines() or ["failed"])[-1])
     r = json.loads(line[-1])
+    r["case"] = c
     t = r["loop"] if r.get("loop") else r["wall"]
     r.update(us_per_step=1e6 * t / r["steps"], rtf=r["steps"] * H / t)
     return r
@@ -238,7 +250,9 @@ README_LABELS = [("master-gs", "this master, Gauss-Seidel"), ("master-jacobi", "
                  ("physics", "the physics cores alone (same loop, nothing recorded)"),
                  ("bare-fmi", "bare FMI loop (raw fmi2 calls)"),
                  ("floor", "five trivial pythonfmu FMUs (the pythonfmu floor)"),
-                 ("fmpy-ssp", "`fmpy.ssp.simulate_ssp`"), ("libcosim", "libcosim")]
+                 ("fmpy-ssp", "`fmpy.ssp.simulate_ssp`"), ("libcosim", "libcosim"),
+                 ("pure:physics", "the physics cores alone, Python modules (`CAMLESS_FMU_PURE=1`)"),
+                 ("pure:bare-fmi", "bare FMI loop, Python modules (`CAMLESS_FMU_PURE=1`)")]
 
 
 def _tables(rows) -> tuple[str, str]:
@@ -271,6 +285,12 @@ def _tables(rows) -> tuple[str, str]:
                f"{by['physics']['us_per_step'] / floor:.2f}× (the monolithic loop with every signal recorded "
                f"{by['monolithic']['us_per_step'] / floor:.2f}×), the master "
                f"{ref / by['bare-fmi']['us_per_step']:.2f}× the bare FMI loop.") if "physics" in by else ""
+    if summary and "pure:bare-fmi" in by and "pure:physics" in by:
+        summary += (f" With the Python modules alone (`CAMLESS_FMU_PURE=1`): the five FMUs "
+                    f"{by['pure:bare-fmi']['us_per_step'] / floor:.2f}× the floor, the physics "
+                    f"{by['pure:physics']['us_per_step'] / floor:.2f}×.")
+    if summary and not all(r.get("compiled", False) for c, r in by.items() if not c.startswith(PURE)):
+        summary += " (This run did not have the compiled step path: see camless_fmu._compiled.)"
     return "\n".join(readme) + "\n\n" + summary, "\n".join(perf) + "\n\n" + summary
 
 

@@ -87,6 +87,15 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     assert used == sorted(compiled.get(s, s) for s in sources), \
         f"{name}: shipped but not imported: {sorted(set(shipped) - set(used))}"
     assert _modules_used(resources, name, tmp_path, pure=True) == sources   # CAMLESS_FMU_PURE=1
+    if not compiled:
+        return
+    # a compiled file this interpreter cannot load (an older C library, a damaged file): the
+    # .py modules run, with a warning
+    first = resources / sorted(compiled.values())[0]
+    good = first.read_bytes()
+    first.write_bytes(b"not a shared object")
+    assert _modules_used(resources, name, tmp_path) == sources
+    first.write_bytes(good)
     # a Python of another ABI ignores the compiled files: the .py modules run
     for s in compiled.values():
         f = resources / s

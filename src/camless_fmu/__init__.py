@@ -18,3 +18,9 @@ from camless_fmu import _compiled  # noqa: E402
 
 if _compiled.pure_requested():
     _compiled.install_pure_finder()
+elif (_why := _compiled.unloadable()) is not None:
+    import warnings
+
+    warnings.warn(f"camless_fmu: a compiled module cannot be loaded ({_why}); the Python modules are used",
+                  RuntimeWarning, stacklevel=2)
+    _compiled.install_pure_finder()

@@ -13,17 +13,22 @@ The compiled module is the same code: every result is the same to the bit, which
 compiled modules.
 
 ``CAMLESS_FMU_PURE=1`` in the environment, set before ``camless_fmu`` is first imported, makes
-every ``camless_fmu`` module load from its ``.py`` (mutation testing, debugging, coverage).
+every ``camless_fmu`` module load from its ``.py`` (mutation testing, debugging, coverage). The
+same happens, with a warning, when a compiled file of this interpreter's tag cannot be loaded
+(an FMU moved to a Linux with an older C library, a damaged file): the FMU then runs on its
+``.py`` modules instead of failing to import.
 """
 
 from __future__ import annotations
 
 import importlib.abc
 import importlib.machinery
+import ctypes
 import os
 import sys
+from pathlib import Path
 
-__all__ = ["COMPILED_MODULES", "compiled_modules", "pure_requested", "install_pure_finder"]
+__all__ = ["COMPILED_MODULES", "compiled_modules", "pure_requested", "install_pure_finder", "unloadable"]
 
 #: the modules ``setup.py`` compiles (each has a ``.pxd`` beside it)
 COMPILED_MODULES = (
@@ -72,6 +77,25 @@ def install_pure_finder() -> None:
     """Make every later import of a ``camless_fmu`` submodule load its ``.py``."""
     if not any(isinstance(f, _SourceOnlyFinder) for f in sys.meta_path):
         sys.meta_path.insert(0, _SourceOnlyFinder())
+
+
+def unloadable() -> str | None:
+    """Why a compiled module beside its ``.py`` cannot be loaded here (the first one), or None.
+
+    Each extension file of this interpreter's tag is opened with the dynamic loader, which
+    resolves its C library symbols: what importing it would do first."""
+    root = Path(__file__).resolve().parent
+    for name in COMPILED_MODULES:
+        source = root.joinpath(*name.split(".")[1:]).with_suffix(".py")
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            f = source.with_name(source.stem + suffix)
+            if f.exists():
+                try:
+                    ctypes.CDLL(str(f))
+                except OSError as e:
+                    return f"{f.name}: {e}"
+                break
+    return None
 
 
 def compiled_modules() -> dict:
