@@ -1,6 +1,6 @@
 """Cost of the co-simulation: the same system, three engine cycles at 8000 rpm, 20 us.
 
-    python benchmarks/bench.py [--cycles 3] [--repeat 3] [--per-fmu] [--json benchmarks/bench.json] [--docs]
+    python benchmarks/bench.py [--cycles 3] [--repeat 7] [--per-fmu] [--json benchmarks/bench.json] [--docs]
                                [--only NAME,...]
 
 Each case runs in its own process (so that its peak memory is its own) and reports wall time,
@@ -21,6 +21,10 @@ table holds on a noisy machine. Cases:
   ports (a flat list of values, a ``do_step`` that does nothing): the cost of the pythonfmu
   boundary itself. The last column reports every case against it, the figure of merit of the
   FMUs' own work (``bare-fmi / floor``).
+
+* ``pure:physics``, ``pure:bare-fmi``: those cases with ``CAMLESS_FMU_PURE=1``, every
+  camless_fmu module from its ``.py`` (the compiled step path, ``camless_fmu._compiled``, unused),
+  in the host and in the FMUs. Each row records whether its process ran compiled.
 
 ``--per-fmu`` adds, for each FMU alone in the same loop (its connected inputs held at their
 start values), its cost against its trivial twin.
@@ -318,7 +322,7 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--only")
     ap.add_argument("--per-fmu", action="store_true")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per case (the fastest is reported)")
+    ap.add_argument("--repeat", type=int, default=7, help="runs per case (the fastest is reported)")
     ap.add_argument("--docs", action="store_true", help="write the tables into README.md and docs/performance.md")
     ap.add_argument("--child")
     a = ap.parse_args()

@@ -336,12 +336,13 @@ def test_one_physical_quantity_two_fmus_one_value(fmu_dir):
 
 def test_published_benchmark_tables_are_those_of_the_recorded_run():
     """README and docs/performance.md show the run recorded in benchmarks/bench.json (the
-    figures come from `python benchmarks/bench.py --per-fmu --repeat 3 --json ...`)."""
+    figures come from `python benchmarks/bench.py --per-fmu --repeat 7 --json ...`)."""
     import json
 
     rows = {r["case"]: r for r in json.loads((ROOT / "benchmarks" / "bench.json").read_text()) if "us_per_step" in r}
     readme, perf = (ROOT / "README.md").read_text(), (ROOT / "docs" / "performance.md").read_text()
-    for case in ("master-gs", "master-jacobi", "monolithic", "physics", "bare-fmi", "floor"):
+    for case in ("master-gs", "master-jacobi", "monolithic", "physics", "bare-fmi", "floor", "pure:physics",
+                 "pure:bare-fmi"):
         r = rows[case]
         cell = f"| {r['us_per_step']:.1f} | {r['rtf']:.3f} |"
         assert cell in readme, (case, cell)

@@ -284,28 +284,30 @@ class Master:
             slaves = self.slaves
             jacobi = self.scheme == "jacobi"
             loop_start = _time.perf_counter()
-            srcs = {s.name: self._src[s.name] for s in slaves}
-            has_in = {s.name: bool(self._in[s.name]) for s in slaves}
+            # per slave, in stepping order: its name, where its inputs come from (None without
+            # inputs) and its bound calls
+            plan = [(s, s.name, self._src[s.name] if self._in[s.name] else None, s.set_inputs, s.do_step,
+                     s.get_outputs) for s in (slaves if jacobi else order)]
             for k in range(k0, n):
                 t = start_time + k * h
                 if jacobi:
-                    new_in = {s.name: [buf[a][i] for a, i in srcs[s.name]] for s in slaves if has_in[s.name]}
-                    for s in slaves:
-                        if has_in[s.name]:
-                            s.set_inputs(new_in[s.name])
-                        st = s.do_step(t, h)
+                    new_in = [None if src is None else [buf[a][i] for a, i in src] for _, _, src, *_ in plan]
+                    for (s, _, src, set_inputs, do_step, _), u in zip(plan, new_in):
+                        if src is not None:
+                            set_inputs(u)
+                        st = do_step(t, h)
                         if st:
                             self._status_after_step(s, t, st, finish, rows)
-                    for s in slaves:
-                        buf[s.name] = s.get_outputs()
+                    for _, name, _, _, _, get_outputs in plan:
+                        buf[name] = get_outputs()
                 else:
-                    for s in order:
-                        if has_in[s.name]:
-                            s.set_inputs([buf[a][i] for a, i in srcs[s.name]])
-                        st = s.do_step(t, h)
+                    for s, name, src, set_inputs, do_step, get_outputs in plan:
+                        if src is not None:
+                            set_inputs([buf[a][i] for a, i in src])
+                        st = do_step(t, h)
                         if st:
                             self._status_after_step(s, t, st, finish, rows)
-                        buf[s.name] = s.get_outputs()
+                        buf[name] = get_outputs()
                 steps_done = k + 1
                 if (steps_done - k0) % record_every == 0:
                     record_row(rows)

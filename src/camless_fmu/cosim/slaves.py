@@ -174,6 +174,7 @@ class FmuSlave(SlaveBase):
         f = self.fmu._functions
         self._raw_set, self._raw_get = f["fmi2SetReal"], f["fmi2GetReal"]
         self._raw_step = f["fmi2DoStep"]
+        self._comp = self.fmu.component
 
     def _fmt_messages(self):
         return "; ".join(m for _, m in self._messages) or "none"
@@ -229,8 +230,9 @@ class FmuSlave(SlaveBase):
         if self._nin == 0:
             return 0
         self._bin_val[:] = values
-        s = self._status(self._raw_set(self.fmu.component, self._bin_vr, self._nin, self._bin_val))
+        s = self._raw_set(self._comp, self._bin_vr, self._nin, self._bin_val)
         if s > 1:
+            self._status(s)
             raise CoSimulationError(f"{self.name}: fmi2SetReal returned {STATUS[s]}; FMU messages: "
                                     f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
                                     messages=self.messages())
@@ -239,8 +241,9 @@ class FmuSlave(SlaveBase):
     def get_outputs(self):
         if self._nout == 0:
             return []
-        s = self._status(self._raw_get(self.fmu.component, self._bout_vr, self._nout, self._bout_val))
+        s = self._raw_get(self._comp, self._bout_vr, self._nout, self._bout_val)
         if s > 1:
+            self._status(s)
             raise CoSimulationError(f"{self.name}: fmi2GetReal returned {STATUS[s]}; FMU messages: "
                                     f"{self._fmt_messages()}", component=self.name, status=STATUS[s],
                                     messages=self.messages())
@@ -255,7 +258,8 @@ class FmuSlave(SlaveBase):
                 else float(self.fmu.getInteger([self.vars[n].valueReference])[0]) for n in names]
 
     def do_step(self, t, h):
-        return self._status(self._raw_step(self.fmu.component, t, h, 1))
+        s = self._raw_step(self._comp, t, h, 1)
+        return self._status(s) if s else 0
 
     #: fmpy's names of the FMU state calls (FMI 2.0 spells them FMUstate, FMI 3.0 FMUState)
     _STATE_CALLS = ("getFMUstate", "setFMUstate", "freeFMUstate", "serializeFMUstate", "deSerializeFMUstate")
