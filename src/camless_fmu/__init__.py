@@ -10,6 +10,9 @@ Layers, each importing only the ones below it:
   hosts, the monolithic reference, sweeps, the container FMU;
 * :mod:`camless_fmu.analysis`: reports, plots, generated documentation;
 * :mod:`camless_fmu.cli` on top.
+
+The step path of ``physics`` and ``fmi`` runs compiled where the install could build it
+(:mod:`camless_fmu._compiled`: the same ``.py`` files through Cython, the same results).
 """
 
 __version__ = "0.1.0"
