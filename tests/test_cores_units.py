@@ -426,3 +426,46 @@ def test_first_component_is_the_first_state_of_the_one_off_step(A):
     at = f.first_component(x, w)
     for t in (1e-9, 3.7e-6, 2e-5, 1e-3):
         assert at(t) == f.step_uncached(x, w, t)[0], t
+    # the event function of the same crossing: that value minus the bound, the start's own
+    # first state at t = 0 (not the formula's)
+    from camless_fmu.physics.linear import Scalar, bisect_event
+
+    g = f.crossing(x, w, 0.25)
+    value = g.value if isinstance(g, Scalar) else g
+    for t in (1e-9, 3.7e-6, 2e-5, 1e-3):
+        assert value(t) == at(t) - 0.25, t
+    assert value(0.0) == x[0] - 0.25 and value(-1.0) == x[0] - 0.25
+    # located by the regula falsi where the first state crosses the bound
+    bound = 0.5 * (x[0] + f.step_uncached(x, w, 1e-4)[0])
+    t_c = bisect_event(f.crossing(x, w, bound), 0.0, 1e-4, tol=1e-13)
+    assert abs(f.step_uncached(x, w, t_c)[0] - bound) <= 1e-9 * (1 + abs(bound))
+
+
+@pytest.mark.parametrize("names", ["piezo", "servo", "hydraulic", "lift", "model", "controller", "pid"])
+def test_a_view_holds_every_field_and_derived_quantity_of_its_record(names):
+    """The cores read their parameters from a view: it must have every field and every
+    property of the record, with the record's values (and keep the record)."""
+    import dataclasses
+
+    from camless_fmu.physics.params import control, plant, views
+
+    view, record = {"piezo": (views.PiezoView, plant.PiezoElectricalParams(C_z=9e-6)),
+                    "servo": (views.ServoView, plant.ServoValveParams(W=3.5)),
+                    "hydraulic": (views.HydraulicView, plant.HydraulicParams(C_d=0.6)),
+                    "lift": (views.LiftView, plant.LiftProfileParams(rpm=7000.0)),
+                    "model": (views.ModelView, control.ControllerModel(K_q=2.0)),
+                    "controller": (views.ControllerParamsView, control.ControllerParams(eta_inner=5e3)),
+                    "pid": (views.PIDParamsView, control.PIDParams(kp_inner=2e5))}[names]
+    props = sorted(k for k, v in vars(type(record)).items() if isinstance(v, property))
+    expected = [f.name for f in dataclasses.fields(record)] + props
+    assert list(view.NAMES) == expected
+    v = view(record)
+    for name in expected:
+        assert getattr(v, name) == getattr(record, name), name
+    assert v.record is record and repr(record) in repr(v)
+    if names in ("controller", "pid"):   # the fields both laws have, in the controller's order
+        other = control.PIDParams if names == "controller" else control.ControllerParams
+        shared = [n for n in expected if n in {f.name for f in dataclasses.fields(other)}]
+        assert list(views.StageView.NAMES) == [n for n in views.view_names(control.ControllerParams)
+                                               if n in views.view_names(control.PIDParams)]
+        assert set(shared) <= set(views.StageView.NAMES)
