@@ -10,7 +10,7 @@ table holds on a noisy machine. Cases:
 
 * ``master-gs``, ``master-jacobi``: camless_fmu.cosim.master.Master on fmpy's FMU2Slave;
 * ``monolithic``: the same physics cores in one Python loop, no FMI
-  (``camless_fmu.cosim.monolithic.simulate_monolithic``, recording every signal at every step);
+  (``camless_fmu.studies.monolithic.simulate_monolithic``, recording every signal at every step);
 * ``physics``: the same loop recording nothing but the first and the last sample: the physics
   cores alone, the figure the step-cost issue sets against the floor;
 * ``bare-fmi``: the same FMUs stepped by the tightest loop of raw fmi2SetReal/fmi2DoStep/
@@ -114,7 +114,7 @@ def _case(name, cycles, fmu_dir):
         r = m.run(stop, record=["hydraulic.x_v"])
         return time.perf_counter() - t0, n, r.loop_time
     if name in ("monolithic", "physics"):
-        from camless_fmu.cosim.monolithic import simulate_monolithic
+        from camless_fmu.studies.monolithic import simulate_monolithic
 
         t0 = time.perf_counter()
         simulate_monolithic(stop_time=stop, record_every=None if name == "monolithic" else n)
@@ -138,7 +138,7 @@ def _case(name, cycles, fmu_dir):
         simulate_ssp(str(ssp), stop_time=stop - 0.5 * H, step_size=H)
         return time.perf_counter() - t0, n, None
     if name == "libcosim":
-        from camless_fmu.cosim.hosts import run_libcosim
+        from camless_fmu.studies.hosts import run_libcosim
 
         t0 = time.perf_counter()
         r = run_libcosim(system, stop, record=["hydraulic.x_v"])

@@ -31,7 +31,7 @@ pc = time.perf_counter
 
 def cores(cycles: float):
     """us per step of each core in the monolithic closed loop."""
-    from camless_fmu.cosim import monolithic
+    from camless_fmu.studies import monolithic
     from camless_fmu.physics.lift import LiftProfile
 
     cfg = monolithic.ActuatorConfig()

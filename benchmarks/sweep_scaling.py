@@ -11,7 +11,7 @@ import os
 import tempfile
 import time
 
-from camless_fmu.cosim.sweep import run_sweep
+from camless_fmu.studies.sweep import run_sweep
 
 
 def main():

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
+from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
 from camless_fmu.physics.params import (ControllerModel, ControllerParams, HydraulicParams, LiftProfileParams,
                                         PIDParams, PiezoElectricalParams)
 

@@ -7,7 +7,7 @@ from camless_fmu.physics.controller import CascadeController
 from camless_fmu.physics.error_models import error_recursion
 from camless_fmu.physics.params import ControllerModel
 from camless_fmu.physics.params import ControllerParams
-from camless_fmu.cosim.runner import metrics, simulate_system
+from camless_fmu.studies.runner import metrics, simulate_system
 from camless_fmu.cosim.system import default_system
 
 TS = 20e-6

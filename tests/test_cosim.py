@@ -9,9 +9,9 @@ import pytest
 from camless_fmu.cli import main as cli
 from conftest import rewrite_zip
 from camless_fmu.cosim.master import Master
-from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
-from camless_fmu.cosim.runner import run_scenario
-from camless_fmu.cosim.scenario import ScenarioError, load_scenario, scenario_from_dict
+from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
+from camless_fmu.studies.runner import run_scenario
+from camless_fmu.studies.scenario import ScenarioError, load_scenario, scenario_from_dict
 from camless_fmu.cosim.system import SystemError_, default_system, read_ssp, validate_system, write_ssp
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from camless_fmu.cosim.runner import simulate_system
+from camless_fmu.studies.runner import simulate_system
 from camless_fmu.cosim.system import default_system
 from camless_fmu.fmi.registry import SPECS
 
@@ -42,7 +42,7 @@ def test_fmi3_closed_loop_gives_the_fmi2_trajectory(fmu_dir, fmu3_dir, tmp_path)
     ref = simulate_system(default_system(fmu_dir), record=["hydraulic.x_v", "controller.V_in"])
     out = tmp_path / "x3.npz"
     code = ("import numpy as np, os, sys\n"
-            "from camless_fmu.cosim.runner import simulate_system\n"
+            "from camless_fmu.studies.runner import simulate_system\n"
             "from camless_fmu.cosim.system import default_system\n"
             "r = simulate_system(default_system(sys.argv[1]), record=['hydraulic.x_v', 'controller.V_in'])\n"
             "np.savez(sys.argv[2], x=r['hydraulic.x_v'], V=r['controller.V_in'], status=r.status)\n"

@@ -4,8 +4,8 @@ container FMU; and an FMU copied away from the source tree."""
 import numpy as np
 import pytest
 
-from camless_fmu.cosim.runner import run_scenario, simulate_system
-from camless_fmu.cosim.scenario import scenario_from_dict
+from camless_fmu.studies.runner import run_scenario, simulate_system
+from camless_fmu.studies.scenario import scenario_from_dict
 from camless_fmu.cosim.system import default_system
 
 
@@ -14,7 +14,7 @@ LIFT = 8e-3
 
 def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
     pytest.importorskip("libcosimpy")
-    from camless_fmu.cosim.hosts import run_libcosim
+    from camless_fmu.studies.hosts import run_libcosim
 
     system = default_system(fmu_dir)
     rec = ["hydraulic.x_v", "controller.V_in", "lift.x_v_ref"]
@@ -30,7 +30,7 @@ def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
 
 def test_libcosim_gets_the_parameters(fmu_dir):
     pytest.importorskip("libcosimpy")
-    from camless_fmu.cosim.hosts import run_libcosim
+    from camless_fmu.studies.hosts import run_libcosim
 
     system = default_system(fmu_dir)
     system.component("lift").parameters.update(lift=5e-3)

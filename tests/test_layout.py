@@ -16,7 +16,7 @@ from camless_fmu.fmi.registry import SPECS
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "camless_fmu"
 #: each layer may import the layers listed before it (and itself)
-LAYERS = ["physics", "fmi", "cosim", "analysis", "cli"]
+LAYERS = ["physics", "fmi", "cosim", "studies", "analysis", "cli"]
 
 
 def _layer(module: str) -> str | None:
@@ -51,6 +51,12 @@ def test_no_import_from_a_lower_layer_to_a_higher_one():
     assert not bad, "imports running up the layers:\n" + "\n".join(bad)
 
 
+def test_every_package_is_a_layer():
+    """A new package joins the order above, or the import walk would not see it."""
+    packages = sorted(d.name for d in PKG.iterdir() if (d / "__init__.py").exists())
+    assert packages == sorted(LAYERS[:-1]), packages
+
+
 def test_physics_knows_nothing_of_fmi():
     for f in (PKG / "physics").rglob("*.py"):
         for mod, line in _imports(f):
@@ -76,7 +82,7 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
                    and i.filename.endswith(".py"))
         z.extractall(tmp_path)
     assert shipped == sorted(runtime_files(name))
-    for forbidden in ("cosim/", "analysis/", "cli.py", "registry.py", "build.py"):
+    for forbidden in ("cosim/", "studies/", "analysis/", "cli.py", "registry.py", "build.py"):
         assert not any(forbidden in s for s in shipped), (name, forbidden)
     assert size < 200_000, f"{name}: {size} bytes of Python in the resources"   # measured 116-181 kB
     sources = [s for s in shipped if s.endswith(".py")]

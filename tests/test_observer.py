@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from camless_fmu.cosim.runner import metrics, simulate_system
+from camless_fmu.studies.runner import metrics, simulate_system
 from camless_fmu.cosim.system import default_system
 from camless_fmu.physics.observer import FlowDisturbanceObserver, eso_gains
 from camless_fmu.physics.params import ControllerModel

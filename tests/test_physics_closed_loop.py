@@ -55,7 +55,7 @@ def test_recording_every_nth_sample_keeps_the_trajectory():
     """``record_every`` thins what is recorded, not what is computed; it must be positive."""
     import numpy as np
 
-    from camless_fmu.cosim.monolithic import simulate_monolithic
+    from camless_fmu.studies.monolithic import simulate_monolithic
 
     full = simulate_monolithic(stop_time=0.003)
     thin = simulate_monolithic(stop_time=0.003, record_every=7)

@@ -13,8 +13,8 @@ from camless_fmu.physics.hydraulic import HydraulicPlant
 from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master, MasterError
 from standins import PythonSlave
 from camless_fmu.physics.piezo import PiezoElectrical
-from camless_fmu.cosim.runner import run_scenario, simulate_system
-from camless_fmu.cosim.scenario import scenario_from_dict
+from camless_fmu.studies.runner import run_scenario, simulate_system
+from camless_fmu.studies.scenario import scenario_from_dict
 from camless_fmu.physics.servo import ServoValve
 from camless_fmu.cosim.system import default_system
 

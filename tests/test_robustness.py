@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from camless_fmu.analysis.robustness import ACCEPTANCE, PARAMETERS, draw_plants, nominal_value
-from camless_fmu.cosim.metrics import cycle_metrics
-from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
-from camless_fmu.cosim.runner import metrics, run_scenario, simulate_system
-from camless_fmu.cosim.scenario import SCENARIO_DIR
+from camless_fmu.studies.metrics import cycle_metrics
+from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
+from camless_fmu.studies.runner import metrics, run_scenario, simulate_system
+from camless_fmu.studies.scenario import SCENARIO_DIR
 from camless_fmu.cosim.system import default_system
 from camless_fmu.physics.hydraulic import HydraulicPlant
 from camless_fmu.physics.observer import FlowDisturbanceObserver, discrete_eso

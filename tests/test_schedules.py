@@ -8,7 +8,7 @@ time of writing (8000 / 7000 rpm): GS controller first 0.41 / 0.45 %, GS source 
 import numpy as np
 import pytest
 
-from camless_fmu.cosim.runner import metrics, simulate_system
+from camless_fmu.studies.runner import metrics, simulate_system
 from camless_fmu.cosim.system import default_system
 
 LIFT = 8e-3
@@ -140,7 +140,7 @@ def test_renault_fmu_container_in_parallel_mode(fmu_dir, rpm, error, landing):
     """Renault's FMU Container (a compiled C host, parallel mode: Jacobi) gives the figure of
     this master's Jacobi run, to the start: it initializes a loop from the input start values."""
     pytest.importorskip("fmu_manipulation_toolbox")
-    from camless_fmu.cosim.hosts import run_fmu_container
+    from camless_fmu.studies.hosts import run_fmu_container
 
     s = default_system(fmu_dir)
     s.component("lift").parameters["rpm"] = rpm
@@ -164,7 +164,7 @@ def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
     import sys
     from pathlib import Path
 
-    from camless_fmu.cosim.hosts import build_fmu_container
+    from camless_fmu.studies.hosts import build_fmu_container
 
     fmu = build_fmu_container(default_system(fmu_dir), tmp_path / "actuator.fmu",
                               record=["lift.x_v_ref", "hydraulic.x_v"])

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from camless_fmu.cosim.sweep import parse_grid, run_sweep
+from camless_fmu.studies.sweep import parse_grid, run_sweep
 
 pytest.importorskip("dask.distributed")
 
@@ -39,7 +39,7 @@ def test_random_plants_on_a_local_cluster_in_order_and_quietly(fmu_dir, tmp_path
     import logging
 
     from camless_fmu.analysis.robustness import draw_plants
-    from camless_fmu.cosim.sweep import run_points
+    from camless_fmu.studies.sweep import run_points
 
     plants = draw_plants(3, seed=5)
     with caplog.at_level(logging.INFO):
@@ -58,7 +58,7 @@ def test_a_separate_worker_runs_points_from_shipped_fmus(fmu_dir, tmp_path):
     import sys
     import time
 
-    from camless_fmu.cosim.sweep import SweepError, fmu_bundle, run_points, versions
+    from camless_fmu.studies.sweep import SweepError, fmu_bundle, run_points, versions
 
     src = tmp_path / "fmus"
     shutil.copytree(fmu_dir, src)
@@ -75,7 +75,7 @@ def test_a_separate_worker_runs_points_from_shipped_fmus(fmu_dir, tmp_path):
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
                                "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                               "--preload", "camless_fmu.cosim.worker_path"], cwd=wdir, env=env,
+                               "--preload", "camless_fmu.studies.worker_path"], cwd=wdir, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         from dask.distributed import Client
@@ -98,7 +98,7 @@ def test_a_separate_worker_runs_points_from_shipped_fmus(fmu_dir, tmp_path):
         assert [p.name for p in unpacked] == [bundle[1]]          # once, by content hash
         assert sorted(p.name for p in unpacked[0].glob("*.fmu")) == sorted(bundle[0])
         # a worker with other versions than the client is named, with what differs
-        from camless_fmu.cosim.sweep import check_workers
+        from camless_fmu.studies.sweep import check_workers
 
         with Client(f"tcp://127.0.0.1:{port}") as c:
             assert check_workers(c) == 1

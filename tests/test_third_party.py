@@ -6,8 +6,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from camless_fmu.cosim.runner import run_scenario
-from camless_fmu.cosim.scenario import scenario_from_dict
+from camless_fmu.studies.runner import run_scenario
+from camless_fmu.studies.scenario import scenario_from_dict
 
 PROFILE = textwrap.dedent('''
     import math

@@ -30,7 +30,7 @@ def dump(out: str, src: str | None = None) -> int:
     import camless_fmu
     import golden
 
-    from camless_fmu.cosim.monolithic import simulate_monolithic
+    from camless_fmu.studies.monolithic import simulate_monolithic
     from camless_fmu.fmi.registry import SPECS
 
     print(f"camless_fmu from {Path(camless_fmu.__file__).parent}")

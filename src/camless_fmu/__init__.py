@@ -6,7 +6,9 @@ Layers, each importing only the ones below it:
   lift profile, controllers, sensor), exact flows, sizing;
 * :mod:`camless_fmu.fmi`: the FMU interface written once (spec, slave, model description), one
   spec module per FMU, the FMU scripts and the build; an FMU ships ``physics`` and ``fmi`` only;
-* :mod:`camless_fmu.cosim`: FMU slaves, the master, systems (SSP), scenarios, the runner, other
+* :mod:`camless_fmu.cosim`: the co-simulation engine: FMU slaves, the master, its ordering and
+  unit checks, systems (SSP), sources, result containers and folders;
+* :mod:`camless_fmu.studies`: what is run on the engine: scenarios, the runner, metrics, other
   hosts, the monolithic reference, sweeps, the container FMU;
 * :mod:`camless_fmu.analysis`: reports, plots, generated documentation;
 * :mod:`camless_fmu.cli` on top.

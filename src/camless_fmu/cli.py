@@ -45,7 +45,7 @@ def cmd_build(a):
 
 
 def cmd_build_container(a):
-    from camless_fmu.cosim.container import build_container
+    from camless_fmu.studies.container import build_container
     from camless_fmu.fmi.build import ensure_fmus
     from camless_fmu.cosim.system import default_system
 
@@ -56,8 +56,8 @@ def cmd_build_container(a):
 
 
 def cmd_run(a):
-    from camless_fmu.cosim.runner import run_scenario
-    from camless_fmu.cosim.scenario import find_scenario, load_scenario
+    from camless_fmu.studies.runner import run_scenario
+    from camless_fmu.studies.scenario import find_scenario, load_scenario
 
     sc = load_scenario(find_scenario(a.scenario))
     if a.scheme:
@@ -105,9 +105,9 @@ def cmd_run(a):
 def cmd_validate(a):
     from fmpy.validation import validate_fmu
 
-    from camless_fmu.cosim.scenario import load_scenario
+    from camless_fmu.studies.scenario import load_scenario
     from camless_fmu.cosim.system import read_ssp, validate_system
-    from camless_fmu.cosim.runner import system_for
+    from camless_fmu.studies.runner import system_for
 
     bad = 0
     for p in a.paths:
@@ -138,7 +138,7 @@ def cmd_validate(a):
 
 def cmd_list(a):
     if a.what == "scenarios":
-        from camless_fmu.cosim.scenario import list_scenarios, load_scenario
+        from camless_fmu.studies.scenario import list_scenarios, load_scenario
 
         for p in list_scenarios():
             try:
@@ -174,7 +174,7 @@ def cmd_list(a):
 def cmd_plot(a):
     from camless_fmu.analysis.plots import plot_result
     from camless_fmu.cosim.result import read_result
-    from camless_fmu.cosim.scenario import PLOTS
+    from camless_fmu.studies.scenario import PLOTS
 
     res, meta = read_result(a.result)
     paths = plot_result(a.result, res, PLOTS, title=meta.get("scenario", {}).get("name", ""))
@@ -184,8 +184,8 @@ def cmd_plot(a):
 
 
 def cmd_export_ssp(a):
-    from camless_fmu.cosim.runner import system_for
-    from camless_fmu.cosim.scenario import find_scenario, load_scenario
+    from camless_fmu.studies.runner import system_for
+    from camless_fmu.studies.scenario import find_scenario, load_scenario
     from camless_fmu.cosim.system import write_ssp
 
     sc = load_scenario(find_scenario(a.scenario))
@@ -196,7 +196,7 @@ def cmd_export_ssp(a):
 
 
 def cmd_sweep(a):
-    from camless_fmu.cosim.sweep import parse_grid, run_sweep
+    from camless_fmu.studies.sweep import parse_grid, run_sweep
 
     grid = parse_grid(a.grid)
     rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,

@@ -12,9 +12,9 @@ import dataclasses
 import json
 from pathlib import Path
 
-from camless_fmu.cosim.metrics import cycle_metrics
-from camless_fmu.cosim.runner import run_scenario
-from camless_fmu.cosim.scenario import SCENARIO_DIR, load_scenario
+from camless_fmu.studies.metrics import cycle_metrics
+from camless_fmu.studies.runner import run_scenario
+from camless_fmu.studies.scenario import SCENARIO_DIR, load_scenario
 
 __all__ = ["report_hosts", "HOST_ROWS"]
 

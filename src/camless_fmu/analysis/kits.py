@@ -69,7 +69,7 @@ def _sensor(t):
 def _controller_inputs(t, fmu_dir):
     """A full 8000 rpm cycle of the references and measurements the controller saw in the
     closed loop (Gauss-Seidel, controller first)."""
-    from camless_fmu.cosim.runner import simulate_system
+    from camless_fmu.studies.runner import simulate_system
     from camless_fmu.cosim.system import default_system
 
     names = ["x_v_ref", "v_v_ref", "a_v_ref", "x_v", "v_v", "x_p", "v_p", "t_ref", "t_x_sk", "t_x_v"]
@@ -266,7 +266,7 @@ def replay_fmu_container(model: str, kits="kits") -> np.ndarray:
 
     from fmpy import simulate_fmu
 
-    from camless_fmu.cosim.hosts import make_container
+    from camless_fmu.studies.hosts import make_container
 
     folder, stop, step, inputs = _kit_files(kits, model)
     with tempfile.TemporaryDirectory(prefix="camless_kit_") as tmp:

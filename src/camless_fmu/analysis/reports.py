@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 from camless_fmu.physics.error_models import error_recursion  # noqa: E402
 from camless_fmu.physics.params import ControllerModel  # noqa: E402
 from camless_fmu.physics.params import ControllerParams, PiezoElectricalParams  # noqa: E402
-from camless_fmu.cosim.runner import ensure_fmus, metrics, simulate_system  # noqa: E402
+from camless_fmu.studies.runner import ensure_fmus, metrics, simulate_system  # noqa: E402
 from camless_fmu.cosim.system import default_system  # noqa: E402
 
 from camless_fmu.analysis import REPORT_NAMES  # noqa: E402
@@ -266,7 +266,7 @@ MODEL_BASED = dict(gas_feedforward=True, disturbance_observer=False, liftoff_lif
 
 
 def report_coupling(out: Path, fmu_dir) -> str:
-    from camless_fmu.cosim.monolithic import ActuatorConfig, simulate_monolithic
+    from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
 
     rows = []
     for label, ctrl in (("paper's laws (gas model, no observer)", MODEL_BASED), ("default controller", {})):
@@ -328,8 +328,8 @@ def report_loops(out: Path, fmu_dir=None) -> str:
 
 def report_faults(out: Path, fmu_dir) -> str:
     """One row per fault scenario (scenarios/fault-*.toml), plus the nominal run."""
-    from camless_fmu.cosim.runner import run_scenario
-    from camless_fmu.cosim.scenario import SCENARIO_DIR, load_scenario, scenario_from_dict
+    from camless_fmu.studies.runner import run_scenario
+    from camless_fmu.studies.scenario import SCENARIO_DIR, load_scenario, scenario_from_dict
 
     cases = [scenario_from_dict({"name": "nominal", "description": "no fault"})]
     cases += [load_scenario(p) for p in sorted(SCENARIO_DIR.glob("fault-*.toml"))]

@@ -9,7 +9,7 @@ how fast it falls, the piezo's temperature (stroke per volt, hysteresis, capacit
 * the acceptance cases in four hosts (this master in both schemes, libcosim, Renault's FMU
   Container);
 * a Monte-Carlo run: plants with every parameter drawn at once from its range, on Dask through
-  the sweep (:func:`camless_fmu.cosim.sweep.run_points`), in both schemes;
+  the sweep (:func:`camless_fmu.studies.sweep.run_points`), in both schemes;
 * cycle to cycle: 20 cycles with the gas force peak drawn per cycle (``scenarios/
   gas-variation-8000rpm.toml``), the worst cycle reported.
 """
@@ -27,9 +27,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from camless_fmu.cosim.metrics import cycle_metrics, metrics  # noqa: E402
-from camless_fmu.cosim.runner import run_scenario  # noqa: E402
-from camless_fmu.cosim.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
+from camless_fmu.studies.metrics import cycle_metrics, metrics  # noqa: E402
+from camless_fmu.studies.runner import run_scenario  # noqa: E402
+from camless_fmu.studies.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
 from camless_fmu.physics.params import (HydraulicParams, PiezoElectricalParams,  # noqa: E402
                                         ServoValveParams)
 
@@ -153,7 +153,7 @@ def _sweep(fmu_dir) -> tuple[str, dict]:
 
 
 def _monte_carlo(fmu_dir, out: Path, n: int, workers: int) -> tuple[str, dict]:
-    from camless_fmu.cosim.sweep import run_points
+    from camless_fmu.studies.sweep import run_points
 
     plants = draw_plants(n)
     data, rows = {}, []

@@ -1,1 +1,2 @@
-"""Co-simulation: FMU slaves, the master, systems (SSP), scenarios, runner, other hosts, sweeps."""
+"""The co-simulation engine: FMU slaves, the master, its ordering and unit checks, systems (SSP),
+sources, result containers and folders. What is run on it is in :mod:`camless_fmu.studies`."""

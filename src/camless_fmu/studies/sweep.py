@@ -115,7 +115,7 @@ def _num(v):
 def run_point(point: dict, fmu_dir: str, base: dict | None = None, cycles: float = 1.0, step: float = 20e-6,
               scheme: str = "gauss-seidel", controller: str = "CascadeController") -> dict:
     """One grid point: build the system, run it, return its metrics (or its error)."""
-    from camless_fmu.cosim.runner import metrics, simulate_system
+    from camless_fmu.studies.runner import metrics, simulate_system
     from camless_fmu.cosim.system import default_system
 
     row = dict(point)
@@ -190,7 +190,7 @@ def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, schedule
     if scheduler:
         client = Client(scheduler)
     else:
-        from camless_fmu.cosim import worker_path
+        from camless_fmu.studies import worker_path
 
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.INFO if verbose else logging.WARNING,

@@ -1,7 +1,7 @@
 """Run a scenario: its system, the master (or another host), the metrics and the result folder.
 
 The FMUs are built by :func:`camless_fmu.fmi.build.ensure_fmus`, the figures computed by
-:mod:`camless_fmu.cosim.metrics`, the folders written by :mod:`camless_fmu.cosim.result`; the
+:mod:`camless_fmu.studies.metrics`, the folders written by :mod:`camless_fmu.cosim.result`; the
 plots are drawn by the analysis layer.
 """
 
@@ -18,16 +18,16 @@ import numpy as np
 
 from camless_fmu import __version__
 from camless_fmu.cosim.master import CoSimulationError, Master, Result
-from camless_fmu.cosim.metrics import metrics
+from camless_fmu.studies.metrics import metrics
 from camless_fmu.cosim.result import new_result_folder, read_result, write_result
 from camless_fmu.fmi.build import ensure_fmus
-from camless_fmu.cosim.scenario import DEFAULT_RECORD, Scenario, load_scenario
+from camless_fmu.studies.scenario import DEFAULT_RECORD, Scenario, load_scenario
 from camless_fmu.cosim.system import System, default_system, read_ssp, validate_system
 
 __all__ = ["ensure_fmus", "system_for", "run_scenario", "RunOutput", "metrics", "write_result",
            "read_result", "versions", "simulate_system"]
 
-log = logging.getLogger("camless_fmu.cosim.runner")
+log = logging.getLogger("camless_fmu.studies.runner")
 
 
 def system_for(sc: Scenario, fmu_dir="fmus") -> System:
@@ -83,7 +83,7 @@ def _recordable(master: Master, names, strict: bool) -> list:
 def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time=None, cycles=1.0,
                     record=None, order=None, raise_on_error=True) -> Result:
     """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles."""
-    from camless_fmu.cosim.scenario import DEFAULT_RECORD, Scenario
+    from camless_fmu.studies.scenario import DEFAULT_RECORD, Scenario
 
     sc = Scenario(name="adhoc", step=step, scheme=scheme, cycles=cycles, stop_time=stop_time)
     stop = stop_time_for(sc, system)
@@ -139,12 +139,12 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
     error = None
     try:
         if engine == "libcosim":
-            from camless_fmu.cosim.hosts import run_libcosim
+            from camless_fmu.studies.hosts import run_libcosim
 
             meta.update(scheme="libcosim fixed step (Jacobi)", order=None, engine="libcosim")
             res = run_libcosim(system, stop, sc.step, record=record)
         elif engine == "fmu-container":
-            from camless_fmu.cosim.hosts import run_fmu_container
+            from camless_fmu.studies.hosts import run_fmu_container
 
             meta.update(scheme="FMU Container, parallel (Jacobi)", order=None, engine="fmu-container")
             res = run_fmu_container(system, stop, sc.step, record=record)

@@ -3,7 +3,7 @@
 pythonfmu adds each FMU's ``resources`` folder to ``sys.path`` of the process that loads it, and
 a spawned worker process starts with its parent's ``sys.path``. An FMU's resources hold a lean
 copy of ``camless_fmu`` (its core and the FMI layer only), which would then shadow the installed
-package in the worker and hide ``camless_fmu.cosim``. The worker loads its own FMUs later, and
+package in the worker and hide ``camless_fmu.studies``. The worker loads its own FMUs later, and
 pythonfmu adds their folders again.
 """
 
