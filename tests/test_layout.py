@@ -17,6 +17,8 @@ from camless_fmu.fmi.registry import SPECS
 PKG = Path(__file__).resolve().parents[1] / "src" / "camless_fmu"
 #: each layer may import the layers listed before it (and itself)
 LAYERS = ["physics", "fmi", "cosim", "studies", "analysis", "cli"]
+#: the only layer that draws (imports matplotlib)
+PLOTS = "analysis"
 
 
 def _layer(module: str) -> str | None:
@@ -55,6 +57,16 @@ def test_every_package_is_a_layer():
     """A new package joins the order above, or the import walk would not see it."""
     packages = sorted(d.name for d in PKG.iterdir() if (d / "__init__.py").exists())
     assert packages == sorted(LAYERS[:-1]), packages
+
+
+def test_only_the_analysis_layer_draws():
+    bad = []
+    for f in PKG.rglob("*.py"):
+        rel = f.relative_to(PKG)
+        if rel.parts[0] == PLOTS:
+            continue
+        bad += [f"{rel}:{line} imports {mod}" for mod, line in _imports(f) if mod.split(".")[0] == "matplotlib"]
+    assert not bad, "plots drawn outside analysis/:\n" + "\n".join(bad)
 
 
 def test_physics_knows_nothing_of_fmi():

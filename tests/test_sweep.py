@@ -30,7 +30,12 @@ def test_tiny_sweep_on_a_local_cluster_with_a_failing_point(fmu_dir, tmp_path):
     with open(tmp_path / "sweep.csv") as f:
         table = list(csv.DictReader(f))
     assert [float(r["lift.rpm"]) for r in table] == [7000.0, 7000.0, 8000.0, 8000.0]
-    assert (tmp_path / "error_vs_lift_rpm.png").exists()
+    assert not list(tmp_path.glob("*.png"))                       # the sweep does not draw
+    from camless_fmu.analysis.plots import plot_sweep
+
+    assert plot_sweep(rows, list(grid), tmp_path) == [tmp_path / "error_vs_lift_rpm.png",
+                                                      tmp_path / "error_vs_controller_model_K_q.png"]
+    assert all(p.stat().st_size > 0 for p in tmp_path.glob("*.png"))
 
 
 def test_random_plants_on_a_local_cluster_in_order_and_quietly(fmu_dir, tmp_path, caplog):

@@ -10,7 +10,7 @@ Layers, each importing only the ones below it:
   unit checks, systems (SSP), sources, result containers and folders;
 * :mod:`camless_fmu.studies`: what is run on the engine: scenarios, the runner, metrics, other
   hosts, the monolithic reference, sweeps, the container FMU;
-* :mod:`camless_fmu.analysis`: reports, plots, generated documentation;
+* :mod:`camless_fmu.analysis`: reports, plots (the only layer that draws), generated documentation;
 * :mod:`camless_fmu.cli` on top.
 
 The step path of ``physics`` and ``fmi`` runs compiled where the install could build it

@@ -6,8 +6,6 @@ import argparse
 import logging
 import os
 import sys
-
-import numpy as np
 from pathlib import Path
 
 from camless_fmu.analysis import REPORT_NAMES
@@ -196,12 +194,14 @@ def cmd_export_ssp(a):
 
 
 def cmd_sweep(a):
+    from camless_fmu.analysis.plots import plot_sweep
     from camless_fmu.studies.sweep import parse_grid, run_sweep
 
     grid = parse_grid(a.grid)
     rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
                      progress=not a.no_progress, verbose=a.verbose, cycles=a.cycles, scheme=a.scheme,
                      controller=a.controller)
+    plot_sweep(rows, list(grid), a.out)
     failed = [r for r in rows if r.get("status") != "complete"]
     tp = getattr(run_sweep, "last_throughput", None) or {}
     print(f"{len(rows)} points, {len(failed)} failed; table {Path(a.out) / 'sweep.csv'}")
@@ -243,36 +243,10 @@ def cmd_check_import(a):
     print(f"{a.model}: {'FAILED: ' + ', '.join(failed) if failed else 'all signals within the band'} "
           f"({a.tolerance:g} of each signal's range)")
     if a.plot:
-        _plot_check(a, checks)
+        from camless_fmu.analysis.plots import plot_import_check
+
+        print(f"plot       {plot_import_check(a.model, a.result, checks, a.plot, kits=a.kits, rel_tol=a.tolerance)}")
     return 1 if failed else 0
-
-
-def _plot_check(a, checks):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from camless_fmu.analysis.kits import kit_dir, read_csv
-
-    ref = read_csv(kit_dir(a.kits, a.model) / f"{a.model}_ref.csv")
-    res = read_csv(a.result)
-    t = ref.dtype.names[0]
-    fig, axes = plt.subplots(len(checks), 1, figsize=(8, 2.2 * len(checks)), sharex=True, squeeze=False)
-    for ax, c in zip(axes[:, 0], checks):
-        y = ref[c.name]
-        w = a.tolerance * (np.ptp(y) or abs(y[0]) or 1.0)
-        ax.fill_between(ref[t], y - w, y + w, color="0.85", label="band")
-        ax.plot(ref[t], y, "k-", lw=1, label="reference")
-        if not c.missing:
-            ax.plot(res[res.dtype.names[0]], res[c.name], "r--", lw=1, label="result")
-        ax.set_ylabel(c.name)
-        ax.set_title(f"{c.name}: {'pass' if c.passed else 'FAIL'}", fontsize=9)
-    axes[0, 0].legend(fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(a.plot, dpi=110)
-    print(f"plot       {a.plot}")
 
 
 def build_parser():

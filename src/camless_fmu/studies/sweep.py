@@ -9,7 +9,8 @@ A grid is a dict ``{"component.parameter": [values...]}``; the sweep runs the ca
 on a ``dask.distributed`` cluster (a local cluster of worker *processes* by default: pythonfmu
 FMUs share one interpreter and its lock, so threads would not run in parallel; or an existing
 scheduler given by its address). A point that fails is reported with its error and does not stop
-the sweep. Results: one table (``sweep.csv``) and plots of the error against each swept quantity.
+the sweep. Results: one table (``sweep.csv``) and ``sweep.json``; the plots of the error against
+each swept quantity are drawn from the rows by :func:`camless_fmu.analysis.plots.plot_sweep`.
 """
 
 from __future__ import annotations
@@ -139,10 +140,10 @@ def run_point(point: dict, fmu_dir: str, base: dict | None = None, cycles: float
 
 def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
               progress: bool = True, **kw) -> list:
-    """Run the grid on Dask; write ``sweep.csv``, ``sweep.json`` and plots into ``out_dir``."""
+    """Run the grid on Dask; write ``sweep.csv`` and ``sweep.json`` into ``out_dir``."""
     keys = list(grid)
     points = [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
-    rows = run_points(points, out_dir, fmu_dir, workers, scheduler, progress, plots=True, **kw)
+    rows = run_points(points, out_dir, fmu_dir, workers, scheduler, progress, **kw)
     run_sweep.last_throughput = run_points.last_throughput
     out = Path(out_dir)
     data = json.loads((out / "sweep.json").read_text())
@@ -163,12 +164,11 @@ def _quiet_cluster_logs():
 
 
 def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
-               progress: bool = True, plots: bool = False, verbose: bool = False, bundle=None, **kw) -> list:
+               progress: bool = True, verbose: bool = False, bundle=None, **kw) -> list:
     """Run a list of points (``{"component.parameter": value}`` each, e.g. plants drawn at
-    random) on Dask; rows in the order of ``points``, written to ``sweep.csv`` and ``sweep.json``
-    (and, with ``plots``, the error against each key). The cluster's own log is shown only with
-    ``verbose`` (its warnings and errors always). ``bundle`` (``fmu_bundle(...)``) gives the FMUs
-    as bytes instead of ``fmu_dir``."""
+    random) on Dask; rows in the order of ``points``, written to ``sweep.csv`` and ``sweep.json``.
+    The cluster's own log is shown only with ``verbose`` (its warnings and errors always).
+    ``bundle`` (``fmu_bundle(...)``) gives the FMUs as bytes instead of ``fmu_dir``."""
     import logging
 
     from dask.distributed import Client, LocalCluster, as_completed
@@ -238,8 +238,6 @@ def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, schedule
     (out / "sweep.json").write_text(json.dumps(dict(wall_time=wall, workers=n_workers, throughput=throughput,
                                                     fmu_bundle=digest, rows=rows), indent=2, default=str))
     run_points.last_throughput = throughput
-    if plots:
-        _plots(rows, keys, out)
     return rows
 
 
@@ -256,42 +254,3 @@ def check_workers(client, mine: dict | None = None) -> int:
                  for w, v in bad.items()]
         raise SweepError("workers with other versions than this client:\n  " + "\n  ".join(lines))
     return len(theirs)
-
-
-def _plots(rows, keys, out: Path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    for key in keys:
-        others = [k for k in keys if k != key]
-        fig, ax = plt.subplots(figsize=(7, 4.2))
-        groups = {}
-        for r in rows:
-            if key not in r:
-                continue
-            groups.setdefault(tuple(r.get(k) for k in others), []).append(r)
-        for g, rs in groups.items():
-            rs = sorted(rs, key=lambda r: r[key])
-            x = np.array([r[key] for r in rs], dtype=float)
-            y = np.array([np.nan if r.get("max_position_error") is None else r["max_position_error"] for r in rs])
-            label = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in zip(others, g))
-            ax.plot(x, y * 1e6, "o-", label=label or None)
-            bad = ~np.isfinite(y)
-            if bad.any():
-                ax.plot(x[bad], np.full(bad.sum(), np.nanmax(y[~bad]) * 1e6 if (~bad).any() else 1.0), "rx")
-        if len(set(r[key] for r in rows if key in r)) > 2 and min(r[key] for r in rows if key in r) > 0:
-            vals = [r[key] for r in rows if key in r]
-            if max(vals) / min(vals) > 20:
-                ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel(key)
-        ax.set_ylabel("max position error [um]")
-        ax.grid(True, which="both", alpha=0.3)
-        if len(groups) > 1:
-            ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / f"error_vs_{key.replace('.', '_')}.png", dpi=100)
-        plt.close(fig)
