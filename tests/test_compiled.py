@@ -32,26 +32,46 @@ def _loaded(pure: bool) -> dict:
     return json.loads(out.stdout)
 
 
+def test_setup_py_finds_the_modules_with_declarations():
+    """``COMPILED_MODULES`` is a walk for the ``.pxd`` files beside the ``.py`` files: the same
+    list when ``_compiled`` is imported as setup.py imports it (the source tree on the path, no
+    site-packages, so no numpy), and it holds the FMI slave and the parameter views that every
+    FMU's step path runs through."""
+    code = ("import json, sys; sys.path.insert(0, 'src'); "
+            "from camless_fmu._compiled import COMPILED_MODULES; print(json.dumps(COMPILED_MODULES))")
+    out = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True, cwd=ROOT,
+                         env=_env(False), timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert tuple(json.loads(out.stdout)) == _compiled.COMPILED_MODULES
+    assert {"camless_fmu.fmi.slave", "camless_fmu.fmi.slave_core", "camless_fmu.fmi.spec",
+            "camless_fmu.physics.params.views"} <= set(_compiled.COMPILED_MODULES)
+    for name in _compiled.COMPILED_MODULES:
+        f = ROOT / "src" / Path(*name.split("."))
+        assert f.with_suffix(".py").is_file() and f.with_suffix(".pxd").is_file(), name
+
+
 def test_every_module_of_the_step_path_is_compiled():
-    """The install compiled what setup.py lists (a failed build would leave the Python modules,
-    silently slower: this says which were not built)."""
+    """The install compiled each module that has declarations (a failed build would leave the
+    Python modules, silently slower: this says which were not built), and no other: an
+    extension module without a ``.pxd`` is a leftover that Python would import instead of the
+    ``.py`` beside it."""
     if _compiled.pure_requested():
         pytest.skip("CAMLESS_FMU_PURE is set: the Python modules are used on purpose")
     loaded = _loaded(pure=False)
-    assert sorted(loaded) == sorted(_compiled.COMPILED_MODULES)
     missing = [m for m, c in loaded.items() if not c]
     assert not missing, f"not compiled (reinstall with Cython and a C compiler: pip install -e .): {missing}"
+    import importlib.machinery
+
+    extensions = tuple(_compiled.beside_source(importlib.machinery.EXTENSION_SUFFIXES))
+    assert extensions == _compiled.COMPILED_MODULES, sorted(set(extensions) ^ set(_compiled.COMPILED_MODULES))
 
 
 def test_camless_fmu_pure_loads_every_module_from_its_source():
     assert not any(_loaded(pure=True).values())
 
 
-def test_each_compiled_module_has_its_declarations():
-    for name in _compiled.COMPILED_MODULES:
-        f = ROOT / "src" / Path(*name.split("."))
-        assert f.with_suffix(".py").exists(), name
-    # the views' C fields are the record's names (views.pxd is written from the records)
+def test_the_views_declare_every_field_of_their_records():
+    """The views' C fields are the record's names (views.pxd is written from the records)."""
     pxd = (ROOT / "src/camless_fmu/physics/params/views.pxd").read_text()
     declared = {}
     cls = None

@@ -28,30 +28,31 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["COMPILED_MODULES", "compiled_modules", "pure_requested", "install_pure_finder", "unloadable"]
+__all__ = ["COMPILED_MODULES", "beside_source", "compiled_modules", "pure_requested", "install_pure_finder",
+           "unloadable"]
 
-#: the modules ``setup.py`` compiles (each has a ``.pxd`` beside it)
-COMPILED_MODULES = (
-    "camless_fmu.physics.params.views",
-    "camless_fmu.physics.linear",
-    "camless_fmu.physics.gas",
-    "camless_fmu.physics.piezo",
-    "camless_fmu.physics.servo",
-    "camless_fmu.physics.hydraulic",
-    "camless_fmu.physics.lift",
-    "camless_fmu.physics.timing",
-    "camless_fmu.physics.observer",
-    "camless_fmu.physics.sampling",
-    "camless_fmu.physics.controller",
-    "camless_fmu.fmi.spec",
-    "camless_fmu.fmi.slave_core",
-    "camless_fmu.fmi.slave",
-    "camless_fmu.fmi.specs.piezo",
-    "camless_fmu.fmi.specs.servo",
-    "camless_fmu.fmi.specs.hydraulic",
-    "camless_fmu.fmi.specs.lift",
-    "camless_fmu.fmi.specs.controllers",
-)
+ROOT = Path(__file__).resolve().parent
+
+
+def beside_source(suffixes, root: Path = ROOT) -> dict:
+    """``{module: file}`` for the ``camless_fmu`` modules below ``root`` whose ``.py`` has a file
+    ending in one of ``suffixes`` beside it (``x.pxd``, ``x.cpython-311-x86_64-linux-gnu.so``);
+    of several, the first suffix's, as the import system would choose. Sorted by module."""
+    found = {}
+    for folder, _, names in os.walk(root):
+        for suffix in suffixes:
+            for n in names:
+                source = n[: -len(suffix)] + ".py"
+                if n.endswith(suffix) and source in names:
+                    rel = Path(folder, source).relative_to(root).with_suffix("")
+                    found.setdefault(".".join(("camless_fmu", *rel.parts)), Path(folder, n))
+    return dict(sorted(found.items()))
+
+
+#: the modules ``setup.py`` compiles: those with a ``.pxd`` beside their ``.py`` (found by a walk
+#: of the source tree, so that adding a ``.pxd`` is all it takes; an FMU carries no ``.pxd``, and
+#: there :func:`unloadable` looks at the extension files it carries instead)
+COMPILED_MODULES = tuple(beside_source([".pxd"]))
 
 
 def pure_requested() -> bool:
@@ -83,18 +84,13 @@ def unloadable() -> str | None:
     """Why a compiled module beside its ``.py`` cannot be loaded here (the first one), or None.
 
     Each extension file of this interpreter's tag is opened with the dynamic loader, which
-    resolves its C library symbols: what importing it would do first."""
-    root = Path(__file__).resolve().parent
-    for name in COMPILED_MODULES:
-        source = root.joinpath(*name.split(".")[1:]).with_suffix(".py")
-        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            f = source.with_name(source.stem + suffix)
-            if f.exists():
-                try:
-                    ctypes.CDLL(str(f))
-                except OSError as e:
-                    return f"{f.name}: {e}"
-                break
+    resolves its C library symbols: what importing it would do first. The walk finds the
+    extension files present (in an FMU, those of the modules it ships)."""
+    for f in beside_source(importlib.machinery.EXTENSION_SUFFIXES).values():
+        try:
+            ctypes.CDLL(str(f))
+        except OSError as e:
+            return f"{f.name}: {e}"
     return None
 
 
