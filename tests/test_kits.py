@@ -14,6 +14,13 @@ def kits(fmu_dir, tmp_path_factory):
     return dest
 
 
+def test_every_declared_fmu_has_a_kit():
+    from camless_fmu.fmi.registry import FMUS
+
+    assert list(KITS) == list(FMUS)
+    assert all(kit.model == name for name, kit in KITS.items())
+
+
 def test_every_kit_passes_fmpys_validator(kits):
     from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from camless_fmu.fmi.build import runtime_files
+from camless_fmu.fmi.build import runtime_files, script
 from camless_fmu.fmi.registry import SPECS
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "camless_fmu"
@@ -81,6 +81,30 @@ def test_no_module_over_about_400_lines():
     assert not long, long
 
 
+def test_each_fmu_is_declared_once_and_its_script_written_from_it():
+    """``FMUS`` is the one list of the FMUs: the specs are looked up from it (a name that is not
+    its spec's model name is refused), and the build writes each FMU's script from it (no script
+    is written by hand). A script imports the slave and its own spec, and defines one class of
+    the FMU's name on the slave of its FMI version."""
+    from camless_fmu.fmi import registry
+    from camless_fmu.fmi.build import PATH_HELPER, script
+
+    assert list(SPECS) == list(registry.FMUS)
+    assert sorted(p.name for p in PATH_HELPER.parent.glob("*.py")) == [PATH_HELPER.name]
+    for name, (module, attribute) in registry.FMUS.items():
+        assert SPECS[name] is getattr(__import__(module, fromlist=[attribute]), attribute)
+        for fmi, slave in ((2, "camless_fmu.fmi.slave"), (3, "camless_fmu.fmi.slave3")):
+            tree = ast.parse(script(name, fmi))
+            own = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and "camless_fmu" in n.module}
+            assert own == {slave, module} | ({"camless_fmu.fmi.slave_core"} if fmi == 3 else set()), (name, fmi)
+            classes = [n for n in tree.body if isinstance(n, ast.ClassDef)]
+            assert [(c.name, c.bases[0].id) for c in classes] == [(name, f"Fmi{fmi}Slave")]
+    with pytest.raises(ValueError, match="model_name is 'PiezoElectrical'"):
+        registry._spec("Piezo", "camless_fmu.fmi.specs.piezo", "PIEZO")
+    with pytest.raises(ValueError, match="no FMU 'NoSuchModel' is declared"):
+        script("NoSuchModel")
+
+
 @pytest.mark.parametrize("name", sorted(SPECS))
 def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     """The archive lists its own core and the FMI layer; a clean interpreter with only the
@@ -94,6 +118,7 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
                    and i.filename.endswith(".py"))
         z.extractall(tmp_path)
     assert shipped == sorted(runtime_files(name))
+    assert (tmp_path / "resources" / f"{name}.py").read_text() == script(name)   # the script as written
     for forbidden in ("cosim/", "studies/", "analysis/", "cli.py", "registry.py", "build.py"):
         assert not any(forbidden in s for s in shipped), (name, forbidden)
     assert size < 200_000, f"{name}: {size} bytes of Python in the resources"   # measured 116-181 kB

@@ -5,7 +5,8 @@ Layers, each importing only the ones below it:
 * :mod:`camless_fmu.physics`: parameter records, the FMI-free cores (piezo, servo, hydraulic,
   lift profile, controllers, sensor), exact flows, sizing;
 * :mod:`camless_fmu.fmi`: the FMU interface written once (spec, slave, model description), one
-  spec module per FMU, the FMU scripts and the build; an FMU ships ``physics`` and ``fmi`` only;
+  spec module per FMU, the one list of the FMUs (``registry.FMUS``) and the build, which writes
+  each FMU's script from it; an FMU ships ``physics`` and ``fmi`` only;
 * :mod:`camless_fmu.cosim`: the co-simulation engine: FMU slaves, the master, its ordering and
   unit checks, systems (SSP), sources, result containers and folders;
 * :mod:`camless_fmu.studies`: what is run on the engine: scenarios, the runner, metrics, other

@@ -1,1 +1,1 @@
-"""The FMI layer: the generic pythonfmu slave, one spec per FMU, the FMU scripts and the build."""
+"""The FMI layer: the generic pythonfmu slave, one spec per FMU, the list of the FMUs and the build."""

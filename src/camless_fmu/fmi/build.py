@@ -1,9 +1,11 @@
 """Build the FMUs with pythonfmu: one command, every FMU into ``fmus/``.
 
-An FMU's resources hold only what its script imports of ``camless_fmu``: the package's
-``__init__``, the FMI layer it runs on (``fmi/spec.py``, ``fmi/slave.py``,
-``fmi/model_description.py``), its own spec module and the physics it steps (its core, the
-parameter records, the exact flows). :func:`runtime_files` finds that set by walking the
+Each FMU's script (the entry point pythonfmu loads) is written at build time from the
+declaration of the FMU (:data:`camless_fmu.fmi.registry.FMUS`, :func:`script`): it imports the
+generic slave and the FMU's spec, nothing else. An FMU's resources hold only what its script
+imports of ``camless_fmu``: the package's ``__init__``, the FMI layer it runs on
+(``fmi/spec.py``, ``fmi/slave.py``, ``fmi/model_description.py``), its own spec module and the
+physics it steps (its core, the parameter records, the exact flows). :func:`runtime_files` finds that set by walking the
 ``camless_fmu`` imports of the script, statically, so the build, the staleness check of the
 runner and the archive test all use the same list. The FMU then runs without the source tree
 (it needs a Python of the same version with numpy, as every pythonfmu FMU needs its
@@ -15,17 +17,19 @@ from __future__ import annotations
 import ast
 import importlib.machinery
 import logging
+import sys
 import zipfile
 from xml.etree import ElementTree
 import tempfile
 from pathlib import Path
 
-from camless_fmu.fmi.registry import SPEC_MODULES, SPECS, select
+from camless_fmu.fmi.registry import FMUS, SPECS, select
 
-__all__ = ["build_fmus", "ensure_fmus", "runtime_files", "PACKAGE_DIR", "SCRIPTS_DIR", "DEFAULT_FMU_DIR"]
+__all__ = ["build_fmus", "ensure_fmus", "runtime_files", "script", "PACKAGE_DIR", "PATH_HELPER", "DEFAULT_FMU_DIR"]
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
-SCRIPTS_DIR = PACKAGE_DIR / "fmi" / "scripts"
+#: shipped at the top of every FMU's resources, beside its script
+PATH_HELPER = PACKAGE_DIR / "fmi" / "scripts" / "_camless_path.py"
 DEFAULT_FMU_DIR = Path("fmus")
 
 log = logging.getLogger("camless_fmu.fmi.build")
@@ -38,10 +42,11 @@ def _module_file(name: str) -> Path:
     return pkg if pkg.exists() else PACKAGE_DIR / rel.with_suffix(".py")
 
 
-def _imports(path: Path) -> set[str]:
-    """The ``camless_fmu`` modules a source file imports, at any depth of its code."""
+def _imports(path: Path, source: str | None = None) -> set[str]:
+    """The ``camless_fmu`` modules a source file (or its ``source`` text) imports, at any depth
+    of its code."""
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(ast.parse(path.read_text() if source is None else source, str(path))):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             if node.module.split(".")[0] == "camless_fmu":
                 found.add(node.module)
@@ -54,44 +59,52 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
-#: the FMI 3.0 script of every FMU, made at build time from the spec module (the FMI 2.0 scripts
-#: are files in ``fmi/scripts`` that pythonfmu copies into the archive)
-SCRIPT3 = '''"""FMU entry point for pythonfmu3: {model} (see {module}.{spec})."""
+#: the script of every FMU, written at build time from its declaration (pythonfmu copies it
+#: into the archive's resources); :data:`PATH_HELPER` is shipped beside it.
+SCRIPT = '''"""FMU entry point for {tool}: {model} (see {module}.{spec})."""
 
 import _camless_path
 
 _camless_path.extend(__file__)  # before the first import of camless_fmu: see _camless_path
 
-from camless_fmu.fmi.slave_core import hold_script_namespace
-from camless_fmu.fmi.slave3 import CamlessSlave3 as Fmi3Slave
+{imports}
 from {module} import {spec}
 
 
-hold_script_namespace(globals())  # balances the reference findClass releases on each instantiation
+hold_script_namespace(globals())  # {hold}
 
 
-class {model}(Fmi3Slave):
+class {model}({base}):
     spec = {spec}
 '''
 
+#: what the script of each FMI version imports its slave from
+_SCRIPT_FMI = {
+    2: dict(tool="pythonfmu", base="Fmi2Slave",
+            imports="from camless_fmu.fmi.slave import CamlessSlave as Fmi2Slave, hold_script_namespace",
+            hold="works around a reference-count bug of pythonfmu 0.7"),
+    3: dict(tool="pythonfmu3", base="Fmi3Slave",
+            imports="from camless_fmu.fmi.slave_core import hold_script_namespace\n"
+                    "from camless_fmu.fmi.slave3 import CamlessSlave3 as Fmi3Slave",
+            hold="balances the reference findClass releases on each instantiation"),
+}
 
-def script3(model_name: str) -> str:
-    module, spec = SPEC_MODULES[model_name]
-    return SCRIPT3.format(model=model_name, module=module, spec=spec)
+
+def script(model_name: str, fmi: int = 2) -> str:
+    """The FMU script of ``model_name`` for FMI ``fmi`` (2 or 3)."""
+    if model_name not in FMUS:
+        raise ValueError(f"no FMU {model_name!r} is declared in camless_fmu.fmi.registry.FMUS")
+    module, spec = FMUS[model_name]
+    return SCRIPT.format(model=model_name, module=module, spec=spec, **_SCRIPT_FMI[fmi])
 
 
 def runtime_files(model_name: str, fmi: int = 2) -> dict[str, Path]:
     """Archive name under ``resources/`` -> source file, for what the FMU's script imports."""
-    if fmi == 3:
-        todo, seen = [SPEC_MODULES[model_name][0], "camless_fmu.fmi.slave3", "camless_fmu.fmi.slave_core"], set()
-        return _closure(todo, seen)
-    script = SCRIPTS_DIR / f"{model_name}.py"
-    if not script.exists():
-        raise ValueError(f"no FMU script for {model_name!r} in {SCRIPTS_DIR}")
-    return _closure(list(_imports(script)), set(), script)
+    name = f"{model_name}.py"
+    return _closure(list(_imports(Path(name), script(model_name, fmi))), set(), name)
 
 
-def _closure(todo, seen, script=None) -> dict[str, Path]:
+def _closure(todo, seen, script: str) -> dict[str, Path]:
     while todo:
         mod = todo.pop()
         parts = mod.split(".")
@@ -102,7 +115,7 @@ def _closure(todo, seen, script=None) -> dict[str, Path]:
             seen.add(name)
             f = _module_file(name)
             if not f.exists():
-                raise ValueError(f"{script.name if script else 'the FMU'} imports {name}, which has no source file")
+                raise ValueError(f"{script} imports {name}, which has no source file")
             todo.extend(_imports(f))
     files = {}
     for name in sorted(seen):
@@ -160,13 +173,18 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
                 target = tmp / arc
                 target.parent.mkdir(parents=True, exist_ok=True)
                 target.write_bytes(src.read_bytes())
-            if fmi == 3:
-                script = tmp / f"{name}.py"
-                script.write_text(script3(name))
-            else:
-                script = SCRIPTS_DIR / f"{name}.py"
-            fmu = Path(FmuBuilder.build_FMU(script, dest=dest,
-                                            project_files=[tmp / "camless_fmu", SCRIPTS_DIR / "_camless_path.py"]))
+            # the script in a folder of its own, with _camless_path.py beside it: pythonfmu 0.7
+            # imports the script from its folder before it copies the project files
+            folder = tmp / "script"
+            folder.mkdir()
+            entry = folder / f"{name}.py"
+            entry.write_text(script(name, fmi))
+            (folder / PATH_HELPER.name).write_bytes(PATH_HELPER.read_bytes())
+            try:
+                fmu = Path(FmuBuilder.build_FMU(entry, dest=dest, project_files=[tmp / "camless_fmu", PATH_HELPER]))
+            finally:   # pythonfmu 0.7 leaves the script's folder on sys.path; it is about to go
+                while str(folder) in sys.path:
+                    sys.path.remove(str(folder))
             if fmi == 2:
                 _correct_linux_binary(fmu, name)
             out.append(fmu)
@@ -187,7 +205,9 @@ def _fmu_matches_spec(path: Path, spec) -> bool:
                        if n.startswith("resources/camless_fmu/") and not n.endswith("/")}
             if shipped != set(files):
                 return False
-            files["_camless_path.py"] = SCRIPTS_DIR / "_camless_path.py"
+            if z.read(f"resources/{spec.model_name}.py").decode() != script(spec.model_name):
+                return False
+            files[PATH_HELPER.name] = PATH_HELPER
             for arc, f in files.items():
                 if z.read("resources/" + arc) != f.read_bytes():
                     return False

@@ -1,4 +1,9 @@
-"""Every FMU of the project by model name (for the build, the docs and the runner, not for an FMU).
+"""Every FMU of the project, declared once (for the build, the docs and the runner, not for an FMU).
+
+:data:`FMUS` names each FMU's spec; everything else that lists the FMUs is derived from it: the
+specs (:data:`SPECS`), the FMU scripts the build writes (:func:`camless_fmu.fmi.build.script`),
+the FMU tables of the documentation. Adding a component is its core, its parameter record and
+view, its spec module and one line here.
 
 Port names are the contract between the FMUs: each input is fed by the output of the same name
 of another FMU (``F_ext`` stays free). Outputs after ``doStep(t, h)`` are the values at ``t + h``;
@@ -7,20 +12,12 @@ no output depends directly on an input while stepping.
 
 from __future__ import annotations
 
-from camless_fmu.fmi.specs.controllers import CASCADE, PID
-from camless_fmu.fmi.specs.hydraulic import HYDRAULIC
-from camless_fmu.fmi.specs.lift import LIFT
-from camless_fmu.fmi.specs.piezo import PIEZO
-from camless_fmu.fmi.specs.sensor import SENSOR
-from camless_fmu.fmi.specs.servo import SERVO
+from importlib import import_module
 
-__all__ = ["SPECS", "SPEC_MODULES", "select"]
+__all__ = ["FMUS", "SPECS", "select"]
 
-#: model name -> spec
-SPECS = {s.model_name: s for s in (PIEZO, SERVO, HYDRAULIC, LIFT, CASCADE, PID, SENSOR)}
-
-#: model name -> (spec module, spec name): what an FMU's script imports
-SPEC_MODULES = {
+#: model name -> (spec module, spec name): what an FMU's script imports, in the order of the docs
+FMUS = {
     "PiezoElectrical": ("camless_fmu.fmi.specs.piezo", "PIEZO"),
     "MechanicalServoValve": ("camless_fmu.fmi.specs.servo", "SERVO"),
     "HydraulicValvePlant": ("camless_fmu.fmi.specs.hydraulic", "HYDRAULIC"),
@@ -29,6 +26,17 @@ SPEC_MODULES = {
     "PIDCascadeController": ("camless_fmu.fmi.specs.controllers", "PID"),
     "PositionSensor": ("camless_fmu.fmi.specs.sensor", "SENSOR"),
 }
+
+
+def _spec(name: str, module: str, attribute: str):
+    spec = getattr(import_module(module), attribute)
+    if spec.model_name != name:
+        raise ValueError(f"FMUS[{name!r}] names {module}.{attribute}, whose model_name is {spec.model_name!r}")
+    return spec
+
+
+#: model name -> spec
+SPECS = {name: _spec(name, *where) for name, where in FMUS.items()}
 
 
 def select(names, known, what: str = "FMU") -> list:
