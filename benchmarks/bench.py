@@ -300,17 +300,15 @@ def _tables(rows) -> tuple[str, str]:
 
 def _splice_docs(rows):
     """Write the run's tables into README.md and docs/performance.md between their markers."""
-    import re
+    from camless_fmu.analysis.docgen import between_markers
 
     root = Path(__file__).resolve().parents[1]
     readme, perf = _tables(rows)
+    command = "python benchmarks/bench.py --docs"
     for doc, text in ((root / "README.md", readme), (root / "docs" / "performance.md", perf)):
-        body = doc.read_text()
-        begin, end = "<!-- begin: python benchmarks/bench.py --docs -->", "<!-- end: python benchmarks/bench.py --docs -->"
-        if begin not in body or end not in body:
-            raise SystemExit(f"{doc}: no markers {begin} ... {end}")
-        body = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: f"{begin}\n{text}\n{end}", body,
-                      flags=re.S)
+        body = between_markers(doc.read_text(), command, text)
+        if body is None:
+            raise SystemExit(f"{doc}: no markers <!-- begin: {command} --> ... <!-- end: {command} -->")
         doc.write_text(body)
         print(f"wrote the tables into {doc}")
 

@@ -283,19 +283,50 @@ def test_every_shipped_scenario_parses(path):
 
 
 def test_generated_fmu_tables_are_current():
-    from camless_fmu.analysis.docgen import fmu_tables
+    """docs/fmus.md and the README's table of the FMUs are what the generator writes from the
+    specs (run: python -m camless_fmu.analysis.docgen)."""
+    from camless_fmu.analysis.docgen import COMMAND, between_markers, fmu_tables, readme_table
 
-    assert (ROOT / "docs" / "fmus.md").read_text() == fmu_tables(), "run: python -m camless_fmu.analysis.docgen"
+    assert (ROOT / "docs" / "fmus.md").read_text() == fmu_tables(), f"run: {COMMAND}"
+    readme = (ROOT / "README.md").read_text()
+    assert between_markers(readme, COMMAND, readme_table()) == readme, f"run: {COMMAND}"
 
 
-def test_readme_port_table_matches_the_fmus():
+def test_readme_table_of_the_fmus_lists_every_port_once():
+    """Every FMU of the registry is a row (or the same ports as a row above it), every port is
+    in its row once, and an output is in the coupling column exactly when another FMU has an
+    input of its name."""
+    from camless_fmu.analysis.docgen import readme_table
     from camless_fmu.fmi.registry import SPECS
 
-    text = (ROOT / "README.md").read_text()
-    for name, spec in SPECS.items():
-        assert f"`{name}`" in text
-        for p in list(spec.inputs) + list(spec.outputs)[:3]:
-            assert f"`{p.name}`" in text, (name, p.name)
+    rows = {r.split(" | ")[0].strip("| `"): r.strip("|").split(" | ") for r in readme_table().splitlines()[2:]}
+    assert list(rows) == list(SPECS)
+    for name, (_, inputs, coupling, other) in rows.items():
+        if inputs.startswith("same as "):
+            twin = SPECS[inputs.removeprefix("same as ").strip("`")]
+            assert (twin.inputs, twin.outputs) == (SPECS[name].inputs, SPECS[name].outputs)
+            continue
+        fed = {p.name for n, s in SPECS.items() if n != name for p in s.inputs}
+        for p in SPECS[name].inputs:
+            assert inputs.count(f"`{p.name}`") == 1, (name, p.name)
+        for p in SPECS[name].outputs:
+            assert (coupling if p.name in fed else other).count(f"`{p.name}`") == 1, (name, p.name)
+            assert f"`{p.name}`" not in (other if p.name in fed else coupling), (name, p.name)
+    assert "none (parameters `rpm`" in rows["ValveLiftProfile"][1]
+
+
+def test_a_document_without_the_markers_is_refused(tmp_path):
+    from camless_fmu.analysis.docgen import write_docs
+
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text("no table here\n")
+    with pytest.raises(ValueError, match="README.md: no markers"):
+        write_docs(tmp_path)
+    (tmp_path / "README.md").write_text("a\n<!-- begin: python -m camless_fmu.analysis.docgen -->\nold\n"
+                                         "<!-- end: python -m camless_fmu.analysis.docgen -->\nb\n")
+    write_docs(tmp_path)
+    text = (tmp_path / "README.md").read_text()
+    assert text.startswith("a\n") and text.endswith("b\n") and "old" not in text and "| `PositionSensor` |" in text
 
 
 def test_reports_splice_into_the_documents_between_their_markers(tmp_path):

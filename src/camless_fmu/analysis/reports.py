@@ -36,6 +36,7 @@ from camless_fmu.studies.runner import ensure_fmus, metrics, simulate_system  # 
 from camless_fmu.cosim.system import default_system  # noqa: E402
 
 from camless_fmu.analysis import REPORT_NAMES  # noqa: E402
+from camless_fmu.analysis.docgen import between_markers  # noqa: E402
 from camless_fmu.analysis.hosts_report import report_hosts  # noqa: E402
 from camless_fmu.analysis.robustness import report_robustness  # noqa: E402
 
@@ -369,18 +370,15 @@ def splice(doc: Path, name: str, text: str, out: Path | None = None) -> bool:
     The markers, ``<!-- begin: camless-fmu report NAME -->`` and ``<!-- end: camless-fmu report
     NAME -->``, make the document's figures those of the last run of the command. Links to the
     report's figures (``](name.png)``) are made relative to the document (``out``: their folder)."""
-    begin, end = f"<!-- begin: camless-fmu report {name} -->", f"<!-- end: camless-fmu report {name} -->"
     if not doc.exists():
         return False
-    body = doc.read_text()
-    if begin not in body or end not in body:
-        return False
-    head, rest = body.split(begin, 1)
-    _, tail = rest.split(end, 1)
     if out is not None:
         rel = os.path.relpath(Path(out).resolve(), doc.parent.resolve())
         text = re.sub(r"\]\(([^)/]+\.png)\)", lambda mt: f"]({rel}/{mt.group(1)})", text)
-    doc.write_text(f"{head}{begin}\n{text.strip()}\n{end}{tail}")
+    body = between_markers(doc.read_text(), f"camless-fmu report {name}", text)
+    if body is None:
+        return False
+    doc.write_text(body)
     return True
 
 
