@@ -3,7 +3,8 @@
 :data:`FMUS` names each FMU's spec; everything else that lists the FMUs is derived from it: the
 specs (:data:`SPECS`), the FMU scripts the build writes (:func:`camless_fmu.fmi.build.script`),
 the FMU tables of the documentation. Adding a component is its core, its parameter record and
-view, its spec module and one line here.
+view, its spec module (each compiled module with its ``.pxd``), one line here and its import
+test kit (``camless_fmu.analysis.kits.KITS``; a test asks for it).
 
 Port names are the contract between the FMUs: each input is fed by the output of the same name
 of another FMU (``F_ext`` stays free). Outputs after ``doStep(t, h)`` are the values at ``t + h``;
