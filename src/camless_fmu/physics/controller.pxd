@@ -5,36 +5,89 @@ from camless_fmu.physics.params.views cimport ControllerParamsView, ModelView
 from camless_fmu.physics.sampling cimport Sampled
 from camless_fmu.physics.timing cimport LoopTiming
 
+cdef class LawGains:
+    cdef public double a_m, b_m, c_m, d_m, lam2, lam_2, kappa_o, eta_o, eta_i, eta_h, kappa_i, gb_i
+    cdef public double neg_c_n, neg_W, half_hold, hold_rate, Q_hold, two_band, W_half, A_e
+
+cdef class Additions:
+    cdef public bint position_surface, inner_integral, branch_from_play, disturbance_observer, charge
+    cdef public bint load_capture, hold, set_down, delay_compensation, gas_feedforward, pressure_observer
+
+cdef class SampleData:
+    cdef public bint rest
+    cdef public double x_meas, x_ref_host, j_ref, x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p, F_gas, dF_gas
+
 cdef class CascadeController(Sampled):
-    cdef public object _k, x_land, meas_prev, p_charge, _dob_nv
+    cdef public object x_land, meas_prev, p_charge, _dob_nv, v_ref_prev, phase
     cdef public FlowDisturbanceObserver dob
+    cdef public LawGains g
+    cdef public Additions on
+    cdef public SampleData s
+    cdef public tuple phases
     cdef public list xp_hist
-    cdef public double v_p_ref_prev, v_hat, e_int, e_hold, ex_int, d_hat, F_liftoff, _L1, _L2
+    cdef public double v_p_ref_prev, v_hat, e_int, e_hold, ex_int, d_hat, F_liftoff, _L1, _L2, _a_hat
     cdef public bint charging
 
-    @cython.locals(m=ModelView, Ts=double, Q=double, v_mean=double, innov=double, dv=double, dp=double,
-                   p_new=double, xp0=double, vv0=double, F0=double, seated=bint)
-    cpdef _update_pressure(self, double x_p, double v_v, double x_v, double F_gas)
-
-    @cython.locals(m=ModelView, p=ControllerParamsView, Ts=double, a_m=double, b_m=double, c_m=double,
-                   d_m=double, lam2=double, lam_2=double, kappa=double, eta_o=double, Q_hold=double,
-                   two_band=double, F_gas=double, dF_gas=double, a_hat=double, xp_meas=double,
-                   vv_meas=double, x_meas=double, x_ref_host=double, tm=LoopTiming, hist=list,
-                   on_seat=bint, n_v=int, lag=int, Q_m=double, rest=bint, j_ref=double, e_x=double,
-                   e_v=double, e_a=double, v_land=double, s_o=double, Q=double, F_ff=double, Q_ff=double,
-                   x_ref=double)
+    @cython.locals(s=SampleData, F_gas=double, Q=double, Q_ff=double, s_o=double)
     cpdef double sample(self, double x_v_ref, double v_v_ref, double a_v_ref, double x_v, double v_v,
                         double x_p, double v_p, double t_ref=*, double t_x_sk=*, double t_x_v=*, t=*)
 
-    @cython.locals(m=ModelView, p=ControllerParamsView, Ts=double, p_est=double, scale=double, target=double,
-                   rate=double, dp=double)
-    cpdef double _charge(self, double Q, double x_ref)
+    cpdef _phase(self, SampleData s)
+
+    @cython.locals(m=ModelView)
+    cpdef double _invert_and_drive(self, double Q, double Q_ff, SampleData s)
+
+    @cython.locals(m=ModelView, p=ControllerParamsView, F_gas=double, hist=list, on_seat=bint)
+    cpdef double _estimate(self, double x_v_ref, double v_v_ref, double x_v, double v_v, double x_p)
+
+    @cython.locals(m=ModelView, Ts=double, g=LawGains, Q=double, v_mean=double, innov=double, dv=double,
+                   dp=double, p_new=double, xp0=double, vv0=double, F0=double, seated=bint)
+    cpdef _update_pressure(self, double x_p, double v_v, double x_v, double F_gas)
+
+    @cython.locals(m=ModelView, p=ControllerParamsView, tm=LoopTiming, hist=list, n_v=int, lag=int, Q_m=double)
+    cpdef _observe_disturbance(self, double v_v, bint on_seat, double F_gas)
 
     @cython.locals(m=ModelView, ob=FlowDisturbanceObserver, F=double)
     cpdef double _load_at_liftoff(self, double v_v)
 
-    @cython.locals(m=ModelView, p=ControllerParamsView, Ts=double, eta_i=double, eta_h=double, kappa=double,
-                   gb_i=double, neg_c_n=double, neg_W=double, half_hold=double, hold_rate=double,
-                   v_ref=double, a_ref=double, lam=double, e=double, s_i=double, GAx=double, V=double,
-                   xff=double)
+    @cython.locals(g=LawGains, m=ModelView, s_o=double, Q=double)
+    cpdef tuple outer_law(self, double e_x, double e_v, double e_a, SampleData s)
+
+    @cython.locals(g=LawGains, p=ControllerParamsView, Ts=double, lam=double, dv_ref=double, s_o=double, Q=double)
+    cpdef tuple _velocity_law(self, double e_v, double e_a, SampleData s)
+
+    @cython.locals(g=LawGains, m=ModelView, F_ff=double)
+    cpdef double feedforward(self, SampleData s)
+
+    @cython.locals(p=ControllerParamsView, v_land=double)
+    cpdef tuple landing_errors(self, SampleData s)
+
+    @cython.locals(m=ModelView, p=ControllerParamsView, Ts=double, p_est=double, scale=double, target=double,
+                   rate=double, dp=double)
+    cpdef double charge(self, double Q, double x_ref)
+
+    @cython.locals(g=LawGains, m=ModelView, p=ControllerParamsView, Ts=double, v_ref=double, a_ref=double,
+                   lam=double, e=double, kappa=double, s_i=double, GAx=double, V=double)
     cpdef double inner(self, double x_ref, double x_p, double v_p, x_ff=*)
+
+    @cython.locals(g=LawGains)
+    cpdef _integrate_inner(self, double e)
+
+cdef class HoldPhase:
+    cpdef bint active(self, CascadeController c, SampleData s)
+    cpdef tuple flow(self, CascadeController c, SampleData s)
+
+cdef class SetDownPhase:
+    cpdef bint active(self, CascadeController c, SampleData s)
+    @cython.locals(p=ControllerParamsView, e_x=double, e_v=double, e_a=double, Q=double, s_o=double, Q_ff=double)
+    cpdef tuple flow(self, CascadeController c, SampleData s)
+
+cdef class EventPhase:
+    cpdef bint active(self, CascadeController c, SampleData s)
+    @cython.locals(p=ControllerParamsView, Q=double, s_o=double, Q_ff=double)
+    cpdef tuple flow(self, CascadeController c, SampleData s)
+
+cdef class ChargePhase(EventPhase):
+    cpdef bint active(self, CascadeController c, SampleData s)
+    @cython.locals(Q=double, s_o=double, Q_ff=double)
+    cpdef tuple flow(self, CascadeController c, SampleData s)

@@ -32,7 +32,7 @@ class PIDCascadeController(Sampled):
 
     _STATE = ("k", "V_in", "q", "i_outer", "i_inner", "x_p_ref_prev", "gas_armed", "Q_th_ref",
               "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "y_play",
-              "holding", "a_ref_prev", "v_prev", "y_hist")
+              "holding", "a_ref_prev", "v_prev", "y_hist", "_dir_prev")
 
     def reset(self):
         self._reset_common()

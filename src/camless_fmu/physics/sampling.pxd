@@ -16,7 +16,8 @@ cdef class Sampled:
     cdef public double F_gas_model, pred_d, p_hat
     cdef public long k
     cdef public int q
-    cdef public bint gas_armed, saturated, holding
+    cdef public bint gas_armed, saturated, holding, _gas_ff, _branch_play
+    cdef public object _dir_prev
 
     @cython.locals(m=ModelView)
     cpdef double gas_model(self, double x_v, double v_ref)
@@ -37,6 +38,9 @@ cdef class Sampled:
                         double x_p, double v_p, double F_gas)
 
     cpdef double _compensate(self, double u)
+
+    @cython.locals(x=double)
+    cpdef _branch_from_motion(self)
 
     @cython.locals(p=StageView, V=double, V_sat=double, y=double, h=list)
     cpdef double _drive(self, double u)

@@ -46,6 +46,9 @@ class Sampled:
         self._Vh = m.a_hyst / m.b_hyst
         self._deadband = p.branch_deadband * self._Vh
         self._half_band = 0.5 * p.seat_band
+        self._gas_ff = p.gas_feedforward
+        self._branch_play = p.branch_from_play
+        self._dir_prev = None
 
     def _reset_common(self):
         """The state both laws start from (before :meth:`_start` puts it at the hold)."""
@@ -83,13 +86,13 @@ class Sampled:
             self.gas_armed = False
         # only while the reference opens the valve: in the dwell and the landing a noisy reading
         # near the seat would otherwise re-arm 600 N of feed-forward that holds the valve open
-        if not (self.gas_armed and self._p.gas_feedforward) or v_ref <= 0.0:
+        if not (self.gas_armed and self._gas_ff) or v_ref <= 0.0:
             return 0.0
         return gas_force(m.F_gas_peak, m.x_gas, x_v)
 
     def _gas_force(self, x: float) -> float:
         m = self._m
-        if not (self.gas_armed and self._p.gas_feedforward):
+        if not (self.gas_armed and self._gas_ff):
             return 0.0
         return gas_force(m.F_gas_peak, m.x_gas, x)
 
@@ -191,6 +194,8 @@ class Sampled:
         if self.holding:
             if self._p.hold_branch == 1:
                 self.q = 1
+        elif not self._branch_play:
+            self._branch_from_motion()
         elif u > self.y_play + self._deadband:
             self.q = 1
         elif u < self.y_play - self._deadband:
@@ -198,6 +203,17 @@ class Sampled:
         if not self._p.hysteresis_compensation:
             return u
         return u + self._Vh if self.q == 1 else u - (-1) ** self.q * self._Vh
+
+    def _branch_from_motion(self):
+        """The paper's rule (eqs. 11-13): the branch from the direction of the commanded piezo
+        motion, q = 1 while the position reference rises, q = 2 while it falls."""
+        x = self.x_p_ref
+        if self._dir_prev is not None:
+            if x > self._dir_prev:
+                self.q = 1
+            elif x < self._dir_prev:
+                self.q = 2
+        self._dir_prev = x
 
     def _drive(self, u: float) -> float:
         """The output stage of both laws: hysteresis switching (:meth:`_compensate`), voltage

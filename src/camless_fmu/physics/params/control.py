@@ -30,6 +30,9 @@ class _DriveParams(_Checked):
                          "closing left it", kind="int")
     power_on_start: bool = P(False, "", 0, 1, "start from V_in = 0 (power-on) instead of the hold "
                              "voltage of the seated valve", kind="bool")
+    branch_from_play: bool = P(True, "", 0, 1, "hysteresis branch q from the demanded P-layer voltage against a "
+                               "play operator with a deadband (off: from the direction of the reference's "
+                               "motion, as the paper states; docs/model.md 5.3)", kind="bool")
 
     def _check(self):
         if self.V_max <= self.V_min:
@@ -74,6 +77,19 @@ class ControllerParams(_DriveParams):
                              "fraction of its rate in flight (0: frozen)")
     eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
                         "drive: the hold needs no fast correction)", lo_open=True)
+    paper_law: bool = P(False, "", 0, 1, "run eqs. (35) and (62) as printed, with only the sign and misprint "
+                        "corrections of docs/model.md, and every addition below off (method still selects "
+                        "Backward or Forward Euler)", kind="bool")
+    outer_surface: int = P(1, "", 0, 1, "outer sliding surface: 0 the velocity surface of (62), lambda e_v + e_a; "
+                           "1 the position surface lambda^2 e_x + 2 lambda e_v + e_a (docs/model.md 5.4)", kind="int")
+    hold: bool = P(True, "", 0, 1, "hold the seated valve with a closing servo opening while the reference rests "
+                   "(off: the law runs in the dwell; docs/model.md 5.7)", kind="bool")
+    set_down: bool = P(True, "", 0, 1, "set a valve still open after the event down along a virtual reference "
+                       "(off: the law follows the resting reference; docs/model.md 5.7)", kind="bool")
+    load_capture: bool = P(True, "", 0, 1, "hand the load found at lift-off to the disturbance observer "
+                           "(docs/model.md 5.9)", kind="bool")
+    delay_compensation: bool = P(True, "", 0, 1, "predict over the loop delay the host adds and re-time the "
+                                 "reference (off: the ideal sampled loop is assumed; docs/model.md 5.7)", kind="bool")
 
 
 @dataclass(frozen=True)
