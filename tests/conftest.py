@@ -14,6 +14,38 @@ if "MUTANT_UNDER_TEST" in os.environ:
 import pytest
 
 
+def without_the_project() -> str:
+    """Python lines that make this project's ``camless_fmu`` unimportable in a child interpreter
+    and leave every other package where it is.
+
+    The folder this session imported ``camless_fmu`` from (``src/`` in an editable install, the
+    environment's site-packages in a normal one) may hold the environment itself: a virtual
+    environment inside the checkout puts fmpy and numpy below the same root. So nothing is taken
+    off ``sys.path``; a finder placed first refuses ``camless_fmu`` from that one folder and finds
+    it anywhere else, as in an FMU's ``resources/``."""
+    import camless_fmu
+
+    home = os.path.realpath(os.path.dirname(os.path.dirname(camless_fmu.__file__)))
+    return (
+        "import importlib.abc, importlib.machinery, os, sys\n"
+        "class _NotTheProject(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name != 'camless_fmu':\n"
+        "            return None\n"
+        f"        elsewhere = [p for p in sys.path if os.path.realpath(p or os.curdir) != {home!r}]\n"
+        "        spec = importlib.machinery.PathFinder.find_spec(name, elsewhere)\n"
+        "        if spec is None:\n"
+        "            raise ModuleNotFoundError('the project is hidden', name=name)\n"
+        "        return spec\n"
+        "sys.meta_path.insert(0, _NotTheProject())\n"
+        "try:\n"
+        "    import camless_fmu\n"
+        "except ModuleNotFoundError:\n"
+        "    pass\n"
+        "else:\n"
+        "    raise AssertionError(f'the project is still importable: {camless_fmu.__file__}')\n")
+
+
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     from camless_fmu.fmi.build import ensure_fmus

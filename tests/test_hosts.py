@@ -7,6 +7,7 @@ import pytest
 from camless_fmu.studies.runner import run_scenario, simulate_system
 from camless_fmu.studies.scenario import scenario_from_dict
 from camless_fmu.cosim.system import default_system
+from conftest import without_the_project
 
 
 LIFT = 8e-3
@@ -134,10 +135,8 @@ def test_fmu_runs_copied_away_from_the_source_tree(fmu_dir, tmp_path):
     shutil.copy(fmu_dir / "MechanicalServoValve.fmu", fmu)
     script = tmp_path / "run.py"
     script.write_text(
-        "import sys, importlib.util\n"
-        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n"
-        f"sys.path[:] = [p for p in sys.path if not p.startswith({str(Path(__file__).resolve().parents[1])!r})]\n"
-        "assert importlib.util.find_spec('camless_fmu') is None, 'project still importable'\n"
+        without_the_project() +
+        "import sys\n"
         "import fmpy, numpy as np\n"
         "sig = np.array([(0.0, 30e-6), (1.0, 30e-6)], dtype=[('time', float), ('dx_p', float)])\n"
         "r = fmpy.simulate_fmu(sys.argv[1], stop_time=2e-3, output_interval=20e-6, input=sig, output=['x_p'])\n"

@@ -10,6 +10,7 @@ import pytest
 
 from camless_fmu.studies.runner import metrics, simulate_system
 from camless_fmu.cosim.system import default_system
+from conftest import without_the_project
 
 LIFT = 8e-3
 SOURCE_FIRST = ["lift", "controller", "piezo", "servo", "hydraulic"]
@@ -162,19 +163,15 @@ def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
     pytest.importorskip("fmu_manipulation_toolbox")
     import subprocess
     import sys
-    from pathlib import Path
 
     from camless_fmu.studies.hosts import build_fmu_container
 
     fmu = build_fmu_container(default_system(fmu_dir), tmp_path / "actuator.fmu",
                               record=["lift.x_v_ref", "hydraulic.x_v"])
-    root = str(Path(__file__).resolve().parents[1])
     script = tmp_path / "run.py"
     script.write_text(
-        "import sys, importlib.util, os\n"
-        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]\n"
-        f"sys.path[:] = [p for p in sys.path if not p.startswith({root!r})]\n"
-        "assert importlib.util.find_spec('camless_fmu') is None, 'project still importable'\n"
+        without_the_project() +
+        "import sys, os\n"
         "import fmpy, numpy as np\n"
         "r = fmpy.simulate_fmu(sys.argv[1], stop_time=0.015, step_size=20e-6, output_interval=20e-6)\n"
         "print(repr(float(np.abs(r['lift__x_v_ref'] - r['hydraulic__x_v']).max())), flush=True)\n"
