@@ -1,14 +1,51 @@
-"""The closed loop of the physics cores alone (no FMU, no master), in configurations that take
-every branch of the controllers and the plants: its figures are pinned in
-``tests/data/monolithic_golden.json``. A change that moves any of them is a change of behaviour.
+"""Pinned figures of the closed loop, each with the band that floating point can move it by.
 
-Regenerate (only for an intended change, with the reason in the commit):
-``python tests/golden.py``.
+The closed loop of the physics cores alone (no FMU, no master), in configurations that take every
+branch of the controllers and the plants (:data:`CASES`), and through the master with the FMUs'
+cores as stand-ins under Jacobi and a source-first order (:data:`HOSTED`); and the sizing figures
+of the event. ``tests/data/monolithic_golden.json`` holds, per case, its figures (40 samples of
+each signal, the largest and the summed tracking error, the summed drive) and the *spread* of
+each figure. A change that moves a figure out of its band is a change of behaviour.
+
+Regenerate (after an intended change, with the reason in the commit)::
+
+    python tests/golden.py
+
+It writes the figures and their spreads in one go, and prints the cases whose figures are too
+sensitive to pin (see below).
+
+**How the band is derived.** On another x86-64 machine the same code gives the same figures up
+to their last bits: another libm (``exp``, ``log``, ``pow``), another order of summation in
+numpy's reductions, and the closed loop carries such differences along (measured between an
+Intel and an AMD machine: up to 6e-12 of the piezo current's range, 2e-6 relative to one of its
+small samples). How far rounding moves each figure is measured rather than assumed: every case is
+run again with one input moved by ``ULPS`` units in the last place, up and down, for each of
+:data:`PERTURBED` (the valve mass, the servo piston's mass, the piezo capacitance and the engine
+speed: each plant core and the timing of the loop). The largest change of a figure over those
+runs is its spread. A figure passes when it is within ``BAND`` times its spread of the pinned
+value, and always within ``FLOOR_ULPS`` units in the last place of its largest magnitude (a
+figure no perturbation moves, such as a signal that stays exactly 0). Rounding differences
+between machines were measured at 0.01-0.8 times the spread, so the band leaves a margin of more
+than 100; a change of a gain, a branch or an equation moves figures by orders of magnitude more
+than the band (half the bands are below 2e-10 of their figure's magnitude, all below 1e-6: the
+widest are landing speeds, where rounding moves the instant of contact).
+
+**Sensitive cases.** A case whose loop amplifies rounding to the size of its own signals (a
+spread above ``SENSITIVE`` of a figure's magnitude) has no reproducible figures: a band that
+wide would check nothing. Such a case is declared in :data:`SENSITIVE_CASES` with the reason;
+its figures are recorded but not compared, and tests check properties that every one of its
+perturbed runs has (``tests/test_physics_closed_loop.py``). A test fails when the measured
+spreads disagree with the declaration, in either direction.
+
+Bit-exact comparisons are kept where both sides run on one machine in one test: the compiled
+and the Python step path (``tests/test_compiled.py``, ``tools/trajectories.py``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -16,10 +53,26 @@ import numpy as np
 
 from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
 from camless_fmu.physics.params import (ControllerModel, ControllerParams, HydraulicParams, LiftProfileParams,
-                                        PIDParams, PiezoElectricalParams)
+                                        PIDParams, PiezoElectricalParams, ServoValveParams)
 
 GOLDEN = Path(__file__).resolve().parent / "data" / "monolithic_golden.json"
 NOMINAL = ControllerModel()
+
+#: the inputs moved by a few units in the last place to measure each figure's spread
+PERTURBED = ("hydraulic.m_v", "servo.M_SK", "piezo.C_z", "lift.rpm")
+#: how many units in the last place each of them is moved, up and down
+ULPS = 4
+#: a figure may differ from its pinned value by this many times its spread
+BAND = 100.0
+#: ... and always by this many units in the last place of its largest magnitude
+FLOOR_ULPS = 16
+#: a case is sensitive when a figure's spread exceeds this share of the figure's magnitude
+SENSITIVE = 1e-6
+#: cases whose figures are not reproducible, with the reason (their physics is tested instead)
+SENSITIVE_CASES = {
+    "forward-euler": "forward Euler at the nominal gains (beyond its stability limit) chatters between the "
+                     "drive's rails; which sample sees which rail changes with the last bit of any input",
+}
 
 
 def _cfg(ctrl=None, pid=None, hyd=None, pz=None, lift=None):
@@ -116,18 +169,111 @@ def hosted_figures(scheme, order, changes) -> dict:
     return out
 
 
-def sizing_figures() -> dict:
+def sizing_figures(piezo=None, servo=None, hyd=None, rpm_scale: float = 1.0) -> dict:
+    """The event's demand on the actuator at 5000 and 8000 rpm, as ``{"<rpm>.<figure>": value}``."""
     from camless_fmu.physics.sizing import event_demand
 
-    return {f"{rpm:g}": event_demand(lift=LiftProfileParams(rpm=rpm)) for rpm in (5000.0, 8000.0)}
+    out = {}
+    for rpm in (5000.0, 8000.0):
+        demand = event_demand(piezo=piezo, servo=servo, hyd=hyd, lift=LiftProfileParams(rpm=rpm * rpm_scale))
+        out.update({f"{rpm:g}.{k}": float(v) for k, v in demand.items()})
+    return out
+
+
+# -- every case as a function of one perturbed input ----------------------------------------------------
+RECORDS = {"hydraulic": HydraulicParams, "servo": ServoValveParams, "piezo": PiezoElectricalParams,
+           "lift": LiftProfileParams}
+
+
+def _moved(record, where: str | None, ulps: int):
+    """``record`` with the field of ``where`` ("record.field") moved by ``ulps`` * 2**-52 of
+    its value (a few units in the last place), or ``record`` itself."""
+    if where is None or where.split(".")[0] != _record_name(record):
+        return record
+    field = where.split(".")[1]
+    return dataclasses.replace(record, **{field: getattr(record, field) * (1.0 + ulps * 2.0 ** -52)})
+
+
+def _record_name(record) -> str:
+    return next(n for n, cls in RECORDS.items() if isinstance(record, cls))
+
+
+def _loop_case(name):
+    cfg, cycles = CASES[name]
+
+    def run(where=None, ulps=0):
+        moved = {n: _moved(getattr(cfg, n), where, ulps) for n in RECORDS}
+        return figures(dataclasses.replace(cfg, **moved), cycles)
+    return run
+
+
+def _hosted_case(name):
+    scheme, order, changes = HOSTED[name]
+
+    def run(where=None, ulps=0):
+        ch = dict(changes)
+        if where is not None:
+            record, field = where.split(".")
+            value = ch.get(where, getattr(RECORDS[record](), field))
+            ch[where] = value * (1.0 + ulps * 2.0 ** -52)
+        return hosted_figures(scheme, order, ch)
+    return run
+
+
+def _sizing_case(where=None, ulps=0):
+    scale = 1.0 + ulps * 2.0 ** -52 if where == "lift.rpm" else 1.0
+    return sizing_figures(piezo=_moved(PiezoElectricalParams(), where, ulps), servo=_moved(ServoValveParams(), where, ulps),
+                          hyd=_moved(HydraulicParams(), where, ulps), rpm_scale=scale)
+
+
+def all_cases() -> dict:
+    """name -> run(where=None, ulps=0): the figures with the input ``where`` moved by ``ulps``."""
+    out = {name: _loop_case(name) for name in CASES}
+    out.update({f"hosted-{name}": _hosted_case(name) for name in HOSTED})
+    out["event_demand"] = _sizing_case
+    return out
+
+
+def spread(run, base: dict) -> dict:
+    """Per figure, the largest change over the perturbed runs (:data:`PERTURBED`, +-:data:`ULPS`)."""
+    out = {k: 0.0 for k in base}
+    for where in PERTURBED:
+        for ulps in (-ULPS, ULPS):
+            moved = run(where, ulps)
+            for k, want in base.items():
+                d = np.abs(np.asarray(moved[k], dtype=float) - np.asarray(want, dtype=float))
+                out[k] = max(out[k], float(np.max(d)))
+    return out
+
+
+def magnitude(value) -> float:
+    return float(np.max(np.abs(np.asarray(value, dtype=float))))
+
+
+def tolerance(value, spread_: float) -> float:
+    """The band of a figure: :data:`BAND` times its spread, at least :data:`FLOOR_ULPS` ulp."""
+    return BAND * spread_ + FLOOR_ULPS * 2.0 ** -52 * magnitude(value)
+
+
+def sensitive_figures(entry: dict) -> list:
+    """The figures of a stored case whose spread exceeds :data:`SENSITIVE` of their magnitude."""
+    return sorted(k for k, v in entry["figures"].items()
+                  if entry["spread"][k] > SENSITIVE * max(magnitude(v), math.ulp(0.0)))
 
 
 def main():
-    data = {name: figures(cfg, cycles) for name, (cfg, cycles) in CASES.items()}
-    data.update({f"hosted-{name}": hosted_figures(*case) for name, case in HOSTED.items()})
-    data["event_demand"] = sizing_figures()
-    GOLDEN.write_text(json.dumps(data, indent=1))
-    print(f"wrote {GOLDEN} ({len(data)} cases)")
+    cases = {}
+    for name, run in all_cases().items():
+        base = run()
+        cases[name] = dict(figures=base, spread=spread(run, base))
+        loud = sensitive_figures(cases[name])
+        if loud:
+            print(f"{name}: spread above {SENSITIVE:g} of the magnitude in {', '.join(loud)}"
+                  + ("" if name in SENSITIVE_CASES else "  <- not declared in SENSITIVE_CASES"))
+    about = dict(command="python tests/golden.py", perturbed=list(PERTURBED), ulps=ULPS, band=BAND,
+                 floor_ulps=FLOOR_ULPS, note="see the docstring of tests/golden.py")
+    GOLDEN.write_text(json.dumps(dict(about=about, cases=cases), indent=1))
+    print(f"wrote {GOLDEN} ({len(cases)} cases)")
 
 
 if __name__ == "__main__":

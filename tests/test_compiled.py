@@ -104,9 +104,10 @@ def test_a_view_holds_every_value_of_its_record_to_the_bit(view, record):
 
 
 def test_compiled_and_python_step_paths_give_the_same_trajectories(tmp_path):
-    """Every pinned closed-loop case of tests/golden.py (the monolithic loop in 27 configurations
-    that take every branch of the cores, and the master under Jacobi and a source-first order)
-    run with the compiled modules and with the Python ones: every signal at every sample equal."""
+    """Every closed-loop case of tests/golden.py (the monolithic loop in configurations that take
+    every branch of the cores, and the master under Jacobi and a source-first order) run with
+    the compiled modules and with the Python ones, on this machine: every signal at every sample
+    equal to the bit."""
     out = {}
     for pure in (False, True):
         f = tmp_path / f"{pure}.npz"
