@@ -202,10 +202,6 @@ def _child(name, cycles, fmu_dir):
 
     compiled = all(compiled_modules().values())   # the step path of this process (and its FMUs)
     print(json.dumps(dict(case=name, wall=wall, loop=loop, steps=n, peak_rss=peak, compiled=compiled)), flush=True)
-    from camless_fmu.cosim.slaves import remove_extracted
-
-    remove_extracted()
-    os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes
 
 
 def _run_once(c, a):

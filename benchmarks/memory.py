@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import subprocess
 import sys
@@ -24,10 +23,6 @@ def child(cycles, fmus):
     m = Master.from_system(s)
     m.run(cycles * 750 * 20e-6, record=["hydraulic.x_v"], record_every=750)
     print(json.dumps(dict(cycles=cycles, peak_rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)), flush=True)
-    from camless_fmu.cosim.slaves import remove_extracted
-
-    remove_extracted()
-    os._exit(0)
 
 
 def main():

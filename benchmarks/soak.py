@@ -91,12 +91,4 @@ def main():
 
 
 if __name__ == "__main__":
-    import os
-    import sys
-
     main()
-    sys.stdout.flush()
-    from camless_fmu.cosim.slaves import remove_extracted
-
-    remove_extracted()
-    os._exit(0)      # pythonfmu binaries may corrupt the heap while the interpreter finalizes

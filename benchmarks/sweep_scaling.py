@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import tempfile
 import time
 
@@ -32,7 +31,3 @@ def main():
 
 if __name__ == "__main__":
     main()
-    from camless_fmu.cosim.slaves import remove_extracted
-
-    remove_extracted()
-    os._exit(0)

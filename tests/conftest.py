@@ -159,23 +159,3 @@ def runner():
     yield make
     for r in made:
         r.close()
-
-
-# pythonfmu 0.7's binaries, loaded into this interpreter, now and then corrupt the heap while the
-# interpreter finalizes ("corrupted double-linked list" after every test has passed): leave
-# without finalizing, with pytest's own exit status, once the summary is written.
-_EXIT = {}
-
-
-def pytest_sessionfinish(session, exitstatus):
-    _EXIT["status"] = int(exitstatus)
-
-
-def pytest_unconfigure(config):
-    if "status" in _EXIT and not (os.environ.get("CAMLESS_FINALIZE") or "MUTANT_UNDER_TEST" in os.environ):
-        from camless_fmu.cosim.slaves import remove_extracted
-
-        remove_extracted()
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(_EXIT["status"])

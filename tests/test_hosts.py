@@ -140,13 +140,12 @@ def test_fmu_runs_copied_away_from_the_source_tree(fmu_dir, tmp_path):
         "import fmpy, numpy as np\n"
         "sig = np.array([(0.0, 30e-6), (1.0, 30e-6)], dtype=[('time', float), ('dx_p', float)])\n"
         "r = fmpy.simulate_fmu(sys.argv[1], stop_time=2e-3, output_interval=20e-6, input=sig, output=['x_p'])\n"
-        "import camless_fmu, os\n"
+        "import camless_fmu\n"
         "print(camless_fmu.__file__)\n"
-        "print(repr(float(r['x_p'][-1])), flush=True)\n"
-        "os._exit(0)  # pythonfmu binaries may abort the interpreter's finalization (import guide)\n")
+        "print(repr(float(r['x_p'][-1])), flush=True)\n")
     p = subprocess.run([sys.executable, "-I", str(script), str(fmu)], capture_output=True, text=True,
                        cwd=tmp_path, timeout=120)
-    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.returncode == 0, p.stderr[-2000:]        # a normal exit, the interpreter finalized
     where, x = p.stdout.strip().splitlines()[-2:]
     assert "/resources/camless_fmu/" in where
     assert float(x) == pytest.approx(5.1e7 * 30e-6 / 5.4e7, rel=1e-6)
@@ -254,9 +253,29 @@ def test_fmpy_script_exits_cleanly(fmu_dir, tmp_path):
             assert p.returncode == 0, (name, p.returncode, p.stderr[-500:])
 
 
+@pytest.mark.slow
+def test_a_test_session_with_fmus_loaded_exits_normally(fmu_dir, tmp_path):
+    """A pytest session that loads the FMUs into its interpreter and steps them ends with
+    pytest's own status, through the interpreter's normal finalization, three times in a row
+    (this suite's conftest leaves the same way: a crash at teardown would show as a failure)."""
+    test = tmp_path / "test_one.py"
+    test.write_text(
+        "import os\n"
+        "from camless_fmu.cosim.master import Master\n"
+        "from camless_fmu.cosim.system import default_system\n"
+        "def test_run():\n"
+        "    assert Master.from_system(default_system(os.environ['FMUS'])).run(2e-3).status == 'complete'\n")
+    for _ in range(3):
+        p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(test)],
+                           capture_output=True, text=True, cwd=tmp_path, timeout=300,
+                           env=dict(os.environ, FMUS=str(fmu_dir)))
+        assert p.returncode == 0, (p.returncode, p.stdout[-1000:], p.stderr[-1000:])
+        assert "1 passed" in p.stdout and "corrupted" not in p.stderr + p.stdout
+
+
 def test_the_master_unpacks_each_fmu_once_and_leaves_nothing_behind(fmu_dir, tmp_path):
     """Every slave of one FMU shares one unpacked folder; the folders go when the process ends,
-    whether it returns from the interpreter or leaves through the console script's os._exit."""
+    a script's or the console script's."""
     from camless_fmu.cosim.slaves import FmuSlave, extracted
 
     a = FmuSlave("a", fmu_dir / "PiezoElectrical.fmu")

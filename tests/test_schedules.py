@@ -171,11 +171,10 @@ def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
     script = tmp_path / "run.py"
     script.write_text(
         without_the_project() +
-        "import sys, os\n"
+        "import sys\n"
         "import fmpy, numpy as np\n"
         "r = fmpy.simulate_fmu(sys.argv[1], stop_time=0.015, step_size=20e-6, output_interval=20e-6)\n"
-        "print(repr(float(np.abs(r['lift__x_v_ref'] - r['hydraulic__x_v']).max())), flush=True)\n"
-        "os._exit(0)  # pythonfmu binaries may abort the interpreter's finalization (import guide)\n")
+        "print(repr(float(np.abs(r['lift__x_v_ref'] - r['hydraulic__x_v']).max())), flush=True)\n")
     p = subprocess.run([sys.executable, "-I", str(script), str(fmu)], capture_output=True, text=True,
                        cwd=tmp_path, timeout=300)
     assert p.returncode == 0, (p.stdout[-2000:], p.stderr[-2000:])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
 import sys
 from pathlib import Path
 
@@ -347,19 +346,10 @@ def main(argv=None) -> int:
 
 
 def console():
-    """The console script: run, then leave without finalizing the interpreter.
-
-    pythonfmu 0.7's binaries, once loaded, now and then corrupt the heap while the interpreter
-    finalizes, which would turn a successful run into an abort. All output is flushed first.
-    """
-    rc = main()
-    from camless_fmu.cosim.slaves import remove_extracted
-
-    remove_extracted()
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(rc)
+    """The console script: :func:`main`'s exit code, through a normal interpreter exit (the
+    unpacked FMUs are removed at exit, ``camless_fmu.cosim.slaves``; pythonfmu's library is
+    corrected to leave cleanly, ``camless_fmu.fmi.binary``)."""
+    sys.exit(main())
 
 
 if __name__ == "__main__":
