@@ -263,6 +263,12 @@ def test_several_instances_and_reset(fmu, runner):
         b.step(20e-6)
     assert a.get("x_sk") == pytest.approx(2 * b.get("x_sk"), rel=0.2)   # different W, same x scale
     assert a.get("x_sk") != b.get("x_sk")
+    alone = runner(fmu("MechanicalServoValve"), name="alone")      # a without b beside it
+    alone.init_done()
+    alone.set(dx_p=30e-6)
+    for _ in range(100):
+        alone.step(20e-6)
+    assert a.get("x_p", "x_sk", "F_z") == alone.get("x_p", "x_sk", "F_z")   # b changed nothing of a
     a.f.reset()
     a.t = 0.0
     a.f.setupExperiment(startTime=0.0)
@@ -297,17 +303,24 @@ def test_two_instances_and_reset_of_every_fmu(fmu, runner, name):
         r.set(**{k: v for k, v in DRIVE[name].items() if k in r.vr})
         r.step(20e-6)
 
-    for _ in range(20):
+    after_one = None
+    for k in range(20):
         drive(a)
+        after_one = a.get(*outs) if k == 0 else after_one
     first = a.get(*outs)
     assert first != start                          # something was stepped
-    drive(b)                                       # the other instance is independent
+    # the instances are independent: b starts where a started, stepping b leaves a where it is
+    assert b.get(*outs) == start
+    drive(b)
+    assert b.get(*outs) == after_one               # b's first step is a's first step
+    assert a.get(*outs) == first                   # and a has not moved
     a.f.reset()
     a.f.setupExperiment(startTime=t0)
     a.f.enterInitializationMode()
     a.f.exitInitializationMode()
     a.t = t0
     assert a.get(*outs) == start                   # Reset goes back to the start
+    assert b.get(*outs) == after_one               # and leaves b alone
     for _ in range(20):
         drive(a)
     assert a.get(*outs) == first                   # and the same trajectory again

@@ -5,12 +5,11 @@ import sys
 
 import numpy as np
 import pytest
+import pythonfmu3  # noqa: F401 - a dependency: a broken install fails here, it is not skipped
 
 from camless_fmu.studies.runner import simulate_system
 from camless_fmu.cosim.system import default_system
 from camless_fmu.fmi.registry import SPECS
-
-pytest.importorskip("pythonfmu3")
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,6 @@ LIFT = 8e-3
 
 
 def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
-    pytest.importorskip("libcosimpy")
     from camless_fmu.studies.hosts import run_libcosim
 
     system = default_system(fmu_dir)
@@ -30,7 +29,6 @@ def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
 
 
 def test_libcosim_gets_the_parameters(fmu_dir):
-    pytest.importorskip("libcosimpy")
     from camless_fmu.studies.hosts import run_libcosim
 
     system = default_system(fmu_dir)
@@ -40,7 +38,6 @@ def test_libcosim_gets_the_parameters(fmu_dir):
 
 
 def test_any_scenario_runs_through_libcosim(fmu_dir, tmp_path):
-    pytest.importorskip("libcosimpy")
     out = run_scenario(scenario_from_dict({"name": "lc", "parameters": {"lift": {"rpm": 7000.0}}}),
                        out_dir=tmp_path, fmu_dir=fmu_dir, engine="libcosim")
     assert out.result.status == "complete"

@@ -44,8 +44,6 @@ def test_kit_inputs_exercise_the_component(kits):
 
 @pytest.mark.parametrize("host", list(REPLAYS))
 def test_each_kit_replayed_in_a_host_passes_check_import(kits, host, tmp_path):
-    if host == "fmu-container":
-        pytest.importorskip("fmu_manipulation_toolbox")
     for model in KITS:
         result = write_result_csv(tmp_path / f"{model}_{host}.csv", REPLAYS[host](model, kits=kits))
         assert cli(["check-import", model, str(result), "--kits", str(kits)]) == 0, (host, model)

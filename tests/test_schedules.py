@@ -140,7 +140,6 @@ def test_rest_detection_accepts_a_profile_resting_at_1e9_m():
 def test_renault_fmu_container_in_parallel_mode(fmu_dir, rpm, error, landing):
     """Renault's FMU Container (a compiled C host, parallel mode: Jacobi) gives the figure of
     this master's Jacobi run, to the start: it initializes a loop from the input start values."""
-    pytest.importorskip("fmu_manipulation_toolbox")
     from camless_fmu.studies.hosts import run_fmu_container
 
     s = default_system(fmu_dir)
@@ -160,7 +159,6 @@ def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
     """Each FMU carries only its part of camless_fmu; loaded into one interpreter that has no
     camless_fmu of its own (the FMU Container run by fmpy in a clean process), each finds its own
     modules."""
-    pytest.importorskip("fmu_manipulation_toolbox")
     import subprocess
     import sys
 

@@ -6,8 +6,7 @@ import os
 import pytest
 
 from camless_fmu.studies.sweep import parse_grid, run_sweep
-
-pytest.importorskip("dask.distributed")
+from conftest import scratch_package
 
 
 def test_parse_grid():
