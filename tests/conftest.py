@@ -46,6 +46,39 @@ def without_the_project() -> str:
         "    raise AssertionError(f'the project is still importable: {camless_fmu.__file__}')\n")
 
 
+def scratch_package(tmp_path, edits=()):
+    """A copy of the package this session runs (its compiled modules and their manifest
+    included) in a folder of its own, with ``edits`` ((file below the package, old, new)) made
+    to its sources; returns the folder to put on ``PYTHONPATH`` (:func:`run_in`)."""
+    import shutil
+    from pathlib import Path
+
+    import camless_fmu
+
+    dest = Path(tmp_path) / "scratch"
+    shutil.copytree(Path(camless_fmu.__file__).parent, dest / "camless_fmu",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.c", "*.html"))
+    for rel, old, new in edits:
+        f = dest / "camless_fmu" / rel
+        text = f.read_text()
+        assert old in text, (rel, old)
+        f.write_text(text.replace(old, new))
+    return dest
+
+
+def run_in(folder, code: str, *args, timeout=300):
+    """Run Python ``code`` with ``args`` in a new interpreter whose ``camless_fmu`` is the copy
+    in ``folder`` (first on ``PYTHONPATH``); the completed process, its exit status checked."""
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k != "CAMLESS_FMU_PURE"}
+    env["PYTHONPATH"] = str(folder)
+    p = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True, env=env,
+                       timeout=timeout, cwd=folder)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return p
+
+
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     from camless_fmu.fmi.build import ensure_fmus

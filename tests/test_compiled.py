@@ -14,6 +14,7 @@ import pytest
 from camless_fmu import _compiled
 from camless_fmu.physics.params import views
 from camless_fmu.physics.params import control, plant
+from conftest import run_in, scratch_package
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -119,3 +120,112 @@ def test_compiled_and_python_step_paths_give_the_same_trajectories(tmp_path):
     assert sorted(a.files) == sorted(b.files) and len(a.files) > 500
     differ = [k for k in a.files if not np.array_equal(a[k], b[k], equal_nan=True)]
     assert not differ, differ[:10]
+
+
+# -- an edit takes effect ------------------------------------------------------------------------------
+PROBE = """
+import json, warnings
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    import camless_fmu
+    from camless_fmu._compiled import compiled_modules
+    from camless_fmu.physics.gas import gas_force
+print(json.dumps(dict(package=camless_fmu.__file__, version=camless_fmu.__version__, F=gas_force(700.0, 1e-3, 0.0),
+                      compiled=compiled_modules(), warnings=[str(w.message) for w in caught])))
+"""
+
+
+def probe(folder: Path, code: str = PROBE) -> dict:
+    return json.loads(run_in(folder, code).stdout.strip().splitlines()[-1])
+
+
+TRIPLE_GAS = ("physics/gas.py", "return F_peak * math.exp(", "return 3.0 * F_peak * math.exp(")
+
+
+@pytest.mark.slow
+def test_an_edit_of_a_compiled_module_takes_effect_with_one_warning(tmp_path):
+    """A copy of the package as built: its compiled modules run, no warning. The same copy with
+    the gas force tripled in ``physics/gas.py``: the edit takes effect (2100 N), every module is
+    loaded from its ``.py``, and one warning names the stale module and the rebuild command."""
+    if _compiled.pure_requested() or not any(_compiled.compiled_modules().values()):
+        pytest.skip("no compiled modules in this install")
+    clean = probe(scratch_package(tmp_path / "a"))
+    assert "/scratch/camless_fmu/" in clean["package"]
+    assert clean["F"] == 700.0 and all(clean["compiled"].values()) and clean["warnings"] == []
+    edited = probe(scratch_package(tmp_path / "b", [TRIPLE_GAS]))
+    assert edited["F"] == 2100.0
+    assert not any(edited["compiled"].values())
+    assert len(edited["warnings"]) == 1, edited["warnings"]
+    assert "camless_fmu.physics.gas" in edited["warnings"][0] and _compiled.REBUILD in edited["warnings"][0]
+    assert "camless_fmu.physics.hydraulic" not in edited["warnings"][0]      # only what changed is named
+
+
+def test_a_compiled_module_is_stale_when_its_py_or_pxd_changes(tmp_path):
+    """:func:`camless_fmu._compiled.stale` on a package of one compiled module: current, then its
+    ``.py`` edited, its ``.pxd`` edited, or its manifest entry missing."""
+    import importlib.machinery
+
+    pkg = tmp_path / "camless_fmu"
+    (pkg / "physics").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "physics" / "__init__.py").write_text("")
+    py, pxd = pkg / "physics" / "gas.py", pkg / "physics" / "gas.pxd"
+    py.write_text("x = 1\n")
+    pxd.write_text("cdef double x\n")
+    (pkg / "physics" / ("gas" + importlib.machinery.EXTENSION_SUFFIXES[0])).write_bytes(b"")
+    assert _compiled.stale(pkg) == ["camless_fmu.physics.gas"]                 # not in a manifest
+    _compiled.write_manifest(pkg, {"camless_fmu.physics.gas": _compiled.source_hashes(py)})
+    assert _compiled.stale(pkg) == []
+    pxd.write_text("cdef double x, y\n")
+    assert _compiled.stale(pkg) == ["camless_fmu.physics.gas"]
+    _compiled.write_manifest(pkg, {"camless_fmu.physics.gas": _compiled.source_hashes(py)})
+    py.write_text("x = 2\n")
+    assert _compiled.stale(pkg) == ["camless_fmu.physics.gas"]
+    pxd.unlink()                       # an FMU carries no .pxd: the .py alone is compared
+    _compiled.write_manifest(pkg, {"camless_fmu.physics.gas": {"py": _compiled.source_hashes(py)["py"], "pxd": "x"}})
+    assert _compiled.stale(pkg) == []
+
+
+def test_the_install_recorded_the_sources_of_every_extension():
+    """The build wrote the manifest, and this install's extensions are current (a stale one
+    would make every module run as Python: ``test_every_module_of_the_step_path_is_compiled``)."""
+    if _compiled.pure_requested() or not any(_compiled.compiled_modules().values()):
+        pytest.skip("no compiled modules in this install")
+    assert set(_compiled.read_manifest()) >= set(_compiled.COMPILED_MODULES)
+    assert _compiled.stale() == []
+
+
+BUILD_ONE = """
+import sys, zipfile
+from camless_fmu.fmi.build import build_fmus
+fmu, = build_fmus(sys.argv[1], ["HydraulicValvePlant"])
+with zipfile.ZipFile(fmu) as z:
+    names = [n for n in z.namelist() if n.startswith("resources/camless_fmu/")]
+    gas = z.read("resources/camless_fmu/physics/gas.py").decode()
+print(repr((names, gas)))
+"""
+
+
+@pytest.mark.slow
+def test_the_build_never_ships_a_stale_extension(tmp_path):
+    """``camless-fmu build`` from a package whose ``physics/gas.py`` changed after it was
+    compiled: the FMU carries the edited ``.py`` modules and no extension, and the build says
+    why and how to rebuild; from the package as built, the FMU carries the extensions."""
+    import ast
+    import importlib.machinery
+
+    if _compiled.pure_requested() or not any(_compiled.compiled_modules().values()):
+        pytest.skip("no compiled modules in this install")
+
+    def built(folder):
+        p = run_in(folder, BUILD_ONE, folder / "fmus")
+        names, gas = ast.literal_eval(p.stdout.strip().splitlines()[-1])
+        extensions = [n for n in names if n.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))]
+        return extensions, gas, p.stderr
+
+    extensions, gas, log = built(scratch_package(tmp_path / "a"))
+    assert "resources/camless_fmu/physics/gas" + importlib.machinery.EXTENSION_SUFFIXES[0] in extensions
+    assert "compiled from other sources" not in log
+    extensions, gas, log = built(scratch_package(tmp_path / "b", [TRIPLE_GAS]))
+    assert extensions == [] and TRIPLE_GAS[2] in gas
+    assert "camless_fmu.physics.gas" in log and _compiled.REBUILD in log

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from camless_fmu.fmi.build import runtime_files, script
+from camless_fmu.fmi.build import build_records, runtime_files, script
 from camless_fmu.fmi.registry import SPECS
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "camless_fmu"
@@ -117,13 +117,18 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
         size = sum(i.file_size for i in z.infolist() if i.filename.startswith("resources/")
                    and i.filename.endswith(".py"))
         z.extractall(tmp_path)
-    assert shipped == sorted(runtime_files(name))
+    records = build_records(name)
+    assert shipped == sorted(set(runtime_files(name)) | set(records))
+    for arc, data in records.items():                      # the build name, the compiled modules' sources
+        assert (tmp_path / "resources" / arc).read_bytes() == data
     assert (tmp_path / "resources" / f"{name}.py").read_text() == script(name)   # the script as written
     for forbidden in ("cosim/", "studies/", "analysis/", "cli.py", "registry.py", "build.py"):
         assert not any(forbidden in s for s in shipped), (name, forbidden)
-    assert size < 200_000, f"{name}: {size} bytes of Python in the resources"   # measured 116-181 kB
+    assert size < 220_000, f"{name}: {size} bytes of Python in the resources"   # measured 128-203 kB
+    import importlib.machinery
+
     sources = [s for s in shipped if s.endswith(".py")]
-    compiled = {s.split(".")[0] + ".py": s for s in shipped if not s.endswith(".py")}
+    compiled = {s.split(".")[0] + ".py": s for s in shipped if s.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))}
     assert set(compiled) <= set(sources), "a compiled module without its .py"
     resources = tmp_path / "resources"
     used = _modules_used(resources, name, tmp_path)
@@ -139,6 +144,13 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     first.write_bytes(b"not a shared object")
     assert _modules_used(resources, name, tmp_path) == sources
     first.write_bytes(good)
+    # a shipped .py edited after the build (its compiled module is then stale): the .py modules run
+    edited = resources / next(iter(compiled))
+    text = edited.read_text()
+    edited.write_text(text + "\n# edited\n")
+    assert _modules_used(resources, name, tmp_path) == sources
+    edited.write_text(text)
+    assert _modules_used(resources, name, tmp_path) == sorted(compiled.get(s, s) for s in sources)
     # a Python of another ABI ignores the compiled files: the .py modules run
     for s in compiled.values():
         f = resources / s

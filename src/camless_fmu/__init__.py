@@ -15,7 +15,8 @@ Layers, each importing only the ones below it:
 * :mod:`camless_fmu.cli` on top.
 
 The step path of ``physics`` and ``fmi`` runs compiled where the install could build it
-(:mod:`camless_fmu._compiled`: the same ``.py`` files through Cython, the same results).
+(:mod:`camless_fmu._compiled`: the same ``.py`` files through Cython, the same results), and
+only while each compiled module's source is the one it was built from.
 """
 
 __version__ = "0.1.0"
@@ -23,6 +24,13 @@ __version__ = "0.1.0"
 from camless_fmu import _compiled  # noqa: E402
 
 if _compiled.pure_requested():
+    _compiled.install_pure_finder()
+elif _stale := _compiled.stale():
+    import warnings
+
+    warnings.warn(f"camless_fmu: compiled from other sources than the .py beside them: {', '.join(_stale)}; "
+                  f"every camless_fmu module is loaded from its .py (the same results, slower) until the "
+                  f"extensions are rebuilt: {_compiled.REBUILD} (in the checkout)", RuntimeWarning, stacklevel=2)
     _compiled.install_pure_finder()
 elif (_why := _compiled.unloadable()) is not None:
     import warnings

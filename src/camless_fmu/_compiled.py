@@ -17,21 +17,38 @@ every ``camless_fmu`` module load from its ``.py`` (mutation testing, debugging,
 same happens, with a warning, when a compiled file of this interpreter's tag cannot be loaded
 (an FMU moved to a Linux with an older C library, a damaged file): the FMU then runs on its
 ``.py`` modules instead of failing to import.
+
+**An extension is used only with the sources it was compiled from.** An edit of a ``.py``
+would otherwise change nothing: the extension beside it wins the import. The build (``setup.py``,
+``build_ext``) writes :data:`MANIFEST` beside ``__init__.py``: for each module it compiled, the
+SHA-256 of its ``.py`` and ``.pxd``. At ``import camless_fmu`` (:func:`stale`) each extension
+file present is compared with its sources; if one differs, or is not in the manifest, every
+``camless_fmu`` module is loaded from its ``.py`` (compiled modules declare each other's types,
+so they are used all together or not at all), with one warning naming the stale modules and
+the command that rebuilds them. An FMU carries the manifest's entries of its extensions and no
+``.pxd``; there the ``.py`` is compared. ``camless-fmu build`` never ships a stale extension
+(:mod:`camless_fmu.fmi.build`).
 """
 
 from __future__ import annotations
 
+import ctypes
+import hashlib
 import importlib.abc
 import importlib.machinery
-import ctypes
+import json
 import os
 import sys
 from pathlib import Path
 
-__all__ = ["COMPILED_MODULES", "beside_source", "compiled_modules", "pure_requested", "install_pure_finder",
-           "unloadable"]
+__all__ = ["COMPILED_MODULES", "MANIFEST", "REBUILD", "beside_source", "compiled_modules", "pure_requested",
+           "install_pure_finder", "unloadable", "source_hashes", "read_manifest", "write_manifest", "stale"]
 
 ROOT = Path(__file__).resolve().parent
+#: the file beside ``__init__.py`` that records the sources each extension was compiled from
+MANIFEST = "_compiled.json"
+#: what rebuilds the extensions of an editable install (from the checkout)
+REBUILD = "pip install -e ."
 
 
 def beside_source(suffixes, root: Path = ROOT) -> dict:
@@ -92,6 +109,45 @@ def unloadable() -> str | None:
         except OSError as e:
             return f"{f.name}: {e}"
     return None
+
+
+def source_hashes(source: Path) -> dict:
+    """``{"py": sha256, "pxd": sha256}`` of a module's ``.py`` and, if present, its ``.pxd``."""
+    out = {}
+    for kind in ("py", "pxd"):
+        f = Path(source).with_suffix("." + kind)
+        if f.is_file():
+            out[kind] = hashlib.sha256(f.read_bytes()).hexdigest()
+    return out
+
+
+def read_manifest(root: Path = ROOT) -> dict:
+    """``{module: {"py": sha256, "pxd": sha256}}`` of the extensions built below ``root``
+    (empty when there is no manifest)."""
+    try:
+        return json.loads((Path(root) / MANIFEST).read_text()).get("modules", {})
+    except (OSError, ValueError):
+        return {}
+
+
+def write_manifest(root: Path, modules: dict) -> Path:
+    """Write :data:`MANIFEST` below ``root`` with ``modules`` (``{module: hashes}``)."""
+    path = Path(root) / MANIFEST
+    path.write_text(json.dumps({"modules": dict(sorted(modules.items()))}, indent=1) + "\n")
+    return path
+
+
+def stale(root: Path = ROOT) -> list:
+    """The modules below ``root`` whose extension file was compiled from other sources than the
+    ``.py`` (and ``.pxd``, where there is one) beside it, or is not in the manifest. Sorted."""
+    manifest = read_manifest(root)
+    out = []
+    for name, ext in beside_source(importlib.machinery.EXTENSION_SUFFIXES, root).items():
+        built = manifest.get(name)
+        now = source_hashes(ext.with_name(ext.name.split(".", 1)[0] + ".py"))
+        if built is None or any(built.get(kind) != digest for kind, digest in now.items()):
+            out.append(name)
+    return out
 
 
 def compiled_modules() -> dict:

@@ -10,12 +10,18 @@ physics it steps (its core, the parameter records, the exact flows). :func:`runt
 runner and the archive test all use the same list. The FMU then runs without the source tree
 (it needs a Python of the same version with numpy, as every pythonfmu FMU needs its
 interpreter).
+
+Beside those files the FMU's package carries the manifest entries of the compiled modules it
+carries (:func:`build_records`, ``camless_fmu._compiled``). A compiled module whose source changed since it was compiled is
+never shipped: if the package has one, the FMUs carry the ``.py`` modules alone, with a warning
+saying how to rebuild.
 """
 
 from __future__ import annotations
 
 import ast
 import importlib.machinery
+import json
 import logging
 import sys
 import zipfile
@@ -23,9 +29,11 @@ from xml.etree import ElementTree
 import tempfile
 from pathlib import Path
 
+from camless_fmu import _compiled
 from camless_fmu.fmi.registry import FMUS, SPECS, select
 
-__all__ = ["build_fmus", "ensure_fmus", "runtime_files", "script", "PACKAGE_DIR", "PATH_HELPER", "DEFAULT_FMU_DIR"]
+__all__ = ["build_fmus", "ensure_fmus", "runtime_files", "build_records", "script", "PACKAGE_DIR", "PATH_HELPER",
+           "DEFAULT_FMU_DIR"]
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 #: shipped at the top of every FMU's resources, beside its script
@@ -129,12 +137,46 @@ def _closure(todo, seen, script: str) -> dict[str, Path]:
 def _extension_file(source: Path) -> Path | None:
     """The compiled extension module built from ``source`` for this interpreter, if there is one
     (``camless_fmu._compiled``): the FMU carries it beside the ``.py``, which a Python of
-    another ABI imports instead."""
+    another ABI imports instead. None for every module while any extension of the package is
+    stale (:func:`stale_extensions`): compiled modules are used together or not at all."""
+    if stale_extensions():
+        return None
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
         f = source.with_name(source.stem + suffix)
         if f.exists():
             return f
     return None
+
+
+_WARNED: set = set()
+
+
+def stale_extensions() -> list:
+    """The package's compiled modules built from other sources than their ``.py`` and ``.pxd``
+    now (:func:`camless_fmu._compiled.stale`); warned about once per process and list."""
+    found = _compiled.stale(PACKAGE_DIR)
+    if found and tuple(found) not in _WARNED:
+        _WARNED.add(tuple(found))
+        log.warning("compiled from other sources than their .py: %s; the FMUs carry the .py modules alone "
+                    "(rebuild the extensions with %s, then the FMUs)", ", ".join(found), _compiled.REBUILD)
+    return found
+
+
+def build_records(model_name: str, fmi: int = 2) -> dict[str, bytes]:
+    """Archive name under ``resources/`` -> contents, for the records the build writes into the
+    FMU's package: the manifest entries of the compiled modules it carries."""
+    out = {}
+    modules = {}
+    manifest = _compiled.read_manifest(PACKAGE_DIR)
+    for arc, f in runtime_files(model_name, fmi).items():
+        if not arc.endswith(".py"):
+            rel = f.relative_to(PACKAGE_DIR).parts
+            name = ".".join(("camless_fmu", *rel[:-1], f.name.split(".", 1)[0]))
+            modules[name] = {"py": manifest[name]["py"]}
+    if modules:
+        out[f"camless_fmu/{_compiled.MANIFEST}"] = (json.dumps({"modules": dict(sorted(modules.items()))},
+                                                               indent=1) + "\n").encode()
+    return out
 
 
 def _correct_linux_binary(fmu: Path, name: str) -> None:
@@ -169,10 +211,11 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
     for name in names:
         with tempfile.TemporaryDirectory(prefix="camless_build_") as tmp:
             tmp = Path(tmp)
-            for arc, src in runtime_files(name, fmi=fmi).items():
+            files = {arc: src.read_bytes() for arc, src in runtime_files(name, fmi=fmi).items()}
+            for arc, data in {**files, **build_records(name, fmi=fmi)}.items():
                 target = tmp / arc
                 target.parent.mkdir(parents=True, exist_ok=True)
-                target.write_bytes(src.read_bytes())
+                target.write_bytes(data)
             # the script in a folder of its own, with _camless_path.py beside it: pythonfmu 0.7
             # imports the script from its folder before it copies the project files
             folder = tmp / "script"
@@ -200,16 +243,17 @@ def _fmu_matches_spec(path: Path, spec) -> bool:
             names = [v.get("name") for v in root.iter("ScalarVariable")]
             if names != [v["name"] for v in spec.variables()]:
                 return False
-            files = runtime_files(spec.model_name)
+            files = {arc: f.read_bytes() for arc, f in runtime_files(spec.model_name).items()}
+            files.update(build_records(spec.model_name))
             shipped = {n[len("resources/"):] for n in z.namelist()
                        if n.startswith("resources/camless_fmu/") and not n.endswith("/")}
             if shipped != set(files):
                 return False
             if z.read(f"resources/{spec.model_name}.py").decode() != script(spec.model_name):
                 return False
-            files[PATH_HELPER.name] = PATH_HELPER
-            for arc, f in files.items():
-                if z.read("resources/" + arc) != f.read_bytes():
+            files[PATH_HELPER.name] = PATH_HELPER.read_bytes()
+            for arc, data in files.items():
+                if z.read("resources/" + arc) != data:
                     return False
     except Exception:  # noqa: BLE001 - a missing or broken file is rebuilt
         return False
