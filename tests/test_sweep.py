@@ -3,6 +3,7 @@
 import csv
 import os
 
+import dask.distributed  # noqa: F401 - a dependency: a broken install fails here, it is not skipped
 import pytest
 
 from camless_fmu.studies.sweep import parse_grid, run_sweep
@@ -108,8 +109,30 @@ def test_a_separate_worker_runs_points_from_shipped_fmus(fmu_dir, tmp_path):
             assert check_workers(c) == 1
             with pytest.raises(SweepError, match=r"tcp://127\.0\.0\.1:\d+: pythonfmu \S+ \(here 0\.0\.1\)"):
                 check_workers(c, mine={**versions(), "pythonfmu": "0.0.1"})
+        # a worker of another build: the same release and dependencies, one comment more in the
+        # sources; it is refused by name, and so is the sweep, before any point runs
+        other = scratch_package(tmp_path / "other", [("physics/sizing.py", "from __future__ import annotations\n",
+                                                      "from __future__ import annotations\n\n# an edit\n")])
+        stranger = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
+                                     "--nworkers", "1", "--nthreads", "1", "--no-dashboard", "--name", "stranger",
+                                     "--preload", "camless_fmu.studies.worker_path"], cwd=wdir,
+                                    env={**env, "PYTHONPATH": str(other)},
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        with Client(f"tcp://127.0.0.1:{port}") as c:
+            c.wait_for_workers(2, timeout=60)
+            builds = c.run(versions)
+            theirs = {v["camless-fmu"] for v in builds.values()} - {versions()["camless-fmu"]}
+            assert len(builds) == 2 and len(theirs) == 1
+            with pytest.raises(SweepError) as e:
+                check_workers(c)
+            (line,) = [ln for ln in str(e.value).splitlines() if "camless-fmu" in ln]
+            assert f"camless-fmu {theirs.pop()} (here {versions()['camless-fmu']})" in line
+        with pytest.raises(SweepError, match="another build"):
+            run_points([{"lift.rpm": 8000.0}], tmp_path / "refused", scheduler=f"tcp://127.0.0.1:{port}",
+                       progress=False, bundle=bundle)
+        assert not (tmp_path / "refused" / "sweep.csv").exists()
     finally:
-        worker.terminate()
-        sched.terminate()
-        worker.wait(30)
-        sched.wait(30)
+        for p in [worker, sched] + ([stranger] if "stranger" in locals() else []):
+            p.terminate()
+        for p in [worker, sched] + ([stranger] if "stranger" in locals() else []):
+            p.wait(30)

@@ -19,7 +19,11 @@ The step path of ``physics`` and ``fmi`` runs compiled where the install could b
 only while each compiled module's source is the one it was built from.
 """
 
-__version__ = "0.1.0"
+from camless_fmu._version import build_name as _build_name
+
+#: the release and a hash of the package's sources (:mod:`camless_fmu._version`): another name
+#: for any other code; in an FMU, the name of the package it was built from
+__version__ = _build_name()
 
 from camless_fmu import _compiled  # noqa: E402
 

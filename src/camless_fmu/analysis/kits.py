@@ -1,7 +1,9 @@
 """Import test kits in the FMI cross-check layout, and the check of a foreign tool's result.
 
-A kit per FMU (``fmus/2.0/cs/<platform>/camless-fmu/<version>/<Model>/`` below ``--dest``, the
-layout of modelica/fmi-cross-check that ``fmpy.cross_check.validate_vendor_repo`` reads):
+A kit per FMU (``fmus/2.0/cs/<platform>/camless-fmu/<release>/<Model>/`` below ``--dest``, the
+layout of modelica/fmi-cross-check that ``fmpy.cross_check.validate_vendor_repo`` reads; the
+release without the build's source hash, so the path a guide quotes stays valid; the ReadMe and
+the FMU name the build):
 
 * ``<Model>.fmu``;
 * ``<Model>_in.csv``: input signals that exercise what matters for the component, sampled at
@@ -29,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from camless_fmu import __version__
+from camless_fmu._version import RELEASE
 
 __all__ = ["KITS", "REPLAYS", "build_kits", "kit_dir", "check_import", "SignalCheck", "read_csv", "write_result_csv"]
 
@@ -113,7 +116,7 @@ KITS = {
 
 def kit_dir(dest, model: str) -> Path:
     plat = {"Linux": "linux64", "Windows": "win64", "Darwin": "darwin64"}.get(platform.system(), "linux64")
-    return Path(dest) / "fmus" / "2.0" / "cs" / plat / "camless-fmu" / __version__ / model
+    return Path(dest) / "fmus" / "2.0" / "cs" / plat / "camless-fmu" / RELEASE / model
 
 
 def _write_csv(path: Path, t, columns: dict):

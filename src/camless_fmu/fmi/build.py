@@ -11,8 +11,10 @@ runner and the archive test all use the same list. The FMU then runs without the
 (it needs a Python of the same version with numpy, as every pythonfmu FMU needs its
 interpreter).
 
-Beside those files the FMU's package carries the manifest entries of the compiled modules it
-carries (:func:`build_records`, ``camless_fmu._compiled``). A compiled module whose source changed since it was compiled is
+Beside those files the FMU's package carries two records (:func:`build_records`): the build name
+of the package it came from (``camless_fmu.__version__``, which names its model description, its
+GUID and every run's metadata), and the manifest entries of the compiled modules it carries
+(``camless_fmu._compiled``). A compiled module whose source changed since it was compiled is
 never shipped: if the package has one, the FMUs carry the ``.py`` modules alone, with a warning
 saying how to rebuild.
 """
@@ -29,7 +31,7 @@ from xml.etree import ElementTree
 import tempfile
 from pathlib import Path
 
-from camless_fmu import _compiled
+from camless_fmu import __version__, _compiled, _version
 from camless_fmu.fmi.registry import FMUS, SPECS, select
 
 __all__ = ["build_fmus", "ensure_fmus", "runtime_files", "build_records", "script", "PACKAGE_DIR", "PATH_HELPER",
@@ -164,8 +166,8 @@ def stale_extensions() -> list:
 
 def build_records(model_name: str, fmi: int = 2) -> dict[str, bytes]:
     """Archive name under ``resources/`` -> contents, for the records the build writes into the
-    FMU's package: the manifest entries of the compiled modules it carries."""
-    out = {}
+    FMU's package: its build name, and the manifest entries of the compiled modules it carries."""
+    out = {f"camless_fmu/{_version.RECORD}": (__version__ + "\n").encode()}
     modules = {}
     manifest = _compiled.read_manifest(PACKAGE_DIR)
     for arc, f in runtime_files(model_name, fmi).items():
@@ -236,10 +238,15 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
 
 # -- staleness ---------------------------------------------------------------------------------
 def _fmu_matches_spec(path: Path, spec) -> bool:
-    """True when the FMU has the spec's variables and carries the current package code."""
+    """True when the FMU is of this build (its model description's GUID), has the spec's
+    variables and carries the current package code."""
+    from camless_fmu.fmi.model_description import model_guid
+
     try:
         with zipfile.ZipFile(path) as z:
             root = ElementTree.fromstring(z.read("modelDescription.xml"))
+            if root.get("guid") != model_guid(spec) or root.get("version") != __version__:
+                return False
             names = [v.get("name") for v in root.iter("ScalarVariable")]
             if names != [v["name"] for v in spec.variables()]:
                 return False

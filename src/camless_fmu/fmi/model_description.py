@@ -4,18 +4,25 @@ Units with their SI base-unit exponents, ``min`` and ``max``, descriptions, a
 ``DefaultExperiment``, a ``ModelStructure`` with honest ``dependencies`` (no output depends
 directly on an input while stepping: outputs are computed by ``doStep``) and a complete
 ``InitialUnknowns`` list (at initialization some outputs do depend on inputs).
+
+The description names its build: ``version`` and ``generationTool`` carry
+``camless_fmu.__version__`` (the release and a hash of the package's sources), and the GUID is
+derived from it and from the FMU's variables (:func:`model_guid`), so two builds of other code
+never share a GUID, and the FMU can tell whether the code loaded in its process is its own
+(:meth:`camless_fmu.fmi.slave_core.SpecSlaveCore._check_model_description`).
 """
 
 from __future__ import annotations
 
 import datetime
+import hashlib
 import uuid
 from xml.etree.ElementTree import Element, SubElement
 
 from camless_fmu import __version__
 from camless_fmu.fmi.spec import UNIT_EXPONENTS, UNIT_FACTOR, FmuSpec
 
-__all__ = ["model_description", "common_sections", "unit_definitions", "fmt"]
+__all__ = ["model_description", "model_guid", "common_sections", "unit_definitions", "fmt"]
 
 
 def fmt(x) -> str:
@@ -24,6 +31,15 @@ def fmt(x) -> str:
     if isinstance(x, int):
         return str(x)
     return repr(float(x))
+
+
+def model_guid(spec: FmuSpec, fmi: int = 2) -> str:
+    """The GUID (FMI 2.0) or instantiation token (FMI 3.0) of ``spec``'s FMU from this build:
+    a name-based UUID of the build name, the FMI version, the model name and every variable
+    (name, causality, kind, unit, range, start)."""
+    variables = repr([tuple(sorted(v.items())) for v in spec.variables()]).encode()
+    key = f"camless-fmu/{__version__}/fmi{fmi}/{spec.model_name}/{hashlib.sha256(variables).hexdigest()}"
+    return "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, key)
 
 
 def unit_definitions(root: Element, model_name: str, units) -> None:
@@ -57,9 +73,8 @@ def model_description(spec: FmuSpec, log_categories: dict, author: str = "camles
     variables = spec.variables()
     out_vrs = [i for i, v in enumerate(variables) if v["causality"] == "output"]
     t = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-    guid = uuid.uuid5(uuid.NAMESPACE_URL, f"camless-fmu/{spec.model_name}/{__version__}")
     root = Element("fmiModelDescription", dict(
-        fmiVersion="2.0", modelName=spec.model_name, guid="{%s}" % guid,
+        fmiVersion="2.0", modelName=spec.model_name, guid=model_guid(spec),
         description=spec.description, author=author, version=__version__,
         license=license, generationTool=f"camless-fmu {__version__} on pythonfmu",
         generationDateAndTime=t, variableNamingConvention="structured",

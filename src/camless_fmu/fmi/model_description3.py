@@ -10,11 +10,10 @@ by value reference.
 from __future__ import annotations
 
 import datetime
-import uuid
 from xml.etree.ElementTree import Element, SubElement
 
 from camless_fmu import __version__
-from camless_fmu.fmi.model_description import common_sections, fmt
+from camless_fmu.fmi.model_description import common_sections, fmt, model_guid
 from camless_fmu.fmi.spec import FmuSpec
 
 __all__ = ["model_description3", "time_value_reference"]
@@ -31,10 +30,9 @@ def model_description3(spec: FmuSpec, log_categories: dict, author: str = "camle
     """The FMI 3.0 ``modelDescription.xml`` of ``spec`` as an element tree."""
     variables = spec.variables()
     out_vrs = [i for i, v in enumerate(variables) if v["causality"] == "output"]
-    token = uuid.uuid5(uuid.NAMESPACE_URL, f"camless-fmu/{spec.model_name}/{__version__}/fmi3")
     t = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     root = Element("fmiModelDescription", dict(
-        fmiVersion="3.0", modelName=spec.model_name, instantiationToken="{%s}" % token,
+        fmiVersion="3.0", modelName=spec.model_name, instantiationToken=model_guid(spec, fmi=3),
         description=spec.description, author=author, version=__version__, license=license,
         generationTool=f"camless-fmu {__version__} on pythonfmu3", generationDateAndTime=t,
         variableNamingConvention="structured"))

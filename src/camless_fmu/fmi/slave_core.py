@@ -20,6 +20,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from camless_fmu import __version__
+from camless_fmu.fmi.model_description import model_guid
 from camless_fmu.fmi.spec import FmuSpec
 from camless_fmu.physics.params import ParameterError
 
@@ -95,11 +96,14 @@ class SpecSlaveCore:
         self._check_model_description(kwargs.get("resources"))
 
     def _check_model_description(self, resources):
-        """Refuse to run when the code loaded in this process does not match the FMU's variables.
+        """Refuse to run when the code loaded in this process is not the build of this FMU.
 
         All pythonfmu FMUs of a process share one interpreter: a ``camless_fmu`` imported earlier
-        (another FMU, the host's own copy) is the one every FMU uses. If it is not the version the
-        FMU was built with, value references would silently point at other variables.
+        (another FMU, the host's own copy) is the one every FMU uses. If it is not the build the
+        FMU was made from, value references could point at other variables, and the equations
+        would be other ones. The model description's GUID (instantiation token in FMI 3.0) names
+        the build and the variables (:func:`camless_fmu.fmi.model_description.model_guid`): the
+        loaded code must give the same one, and its variables the same names.
         """
         if not resources:
             return
@@ -111,14 +115,21 @@ class SpecSlaveCore:
             mv = root.find("ModelVariables")
             names = [(int(v.get("valueReference")), v.get("name")) for v in mv
                      if v.get("causality") != "independent"]
+            fmi = 3 if root.get("fmiVersion", "").startswith("3") else 2
+            guid = root.get("instantiationToken" if fmi == 3 else "guid")
         except Exception as e:  # noqa: BLE001
             self._error(f"cannot read {md}: {e}")
             return
+        model = type(self).spec.model_name
         mine = list(enumerate(v["name"] for v in self._vars))
         if sorted(names) != mine:
-            self._error(f"{type(self).spec.model_name}: the camless_fmu code loaded in this process "
-                        f"({__version__}) does not match the variables of this FMU's modelDescription.xml; "
-                        "rebuild the FMU or load it in a process without another camless_fmu")
+            self._error(f"{model}: the camless_fmu code loaded in this process ({__version__}) does not match "
+                        "the variables of this FMU's modelDescription.xml; rebuild the FMU or load it in a "
+                        "process without another camless_fmu")
+        elif guid != model_guid(type(self).spec, fmi):
+            self._error(f"{model}: the camless_fmu code loaded in this process is build {__version__}, this FMU "
+                        f"is build {root.get('version')} (its GUID {guid}); rebuild the FMU or load it in a "
+                        "process without another camless_fmu")
 
     # -- logging -----------------------------------------------------------------------------
     def _error(self, msg: str) -> bool:

@@ -64,7 +64,11 @@ def build_container(system: System, dest, exposed=None, step: float = 20e-6) -> 
     md = ModelDescription()
     md.fmiVersion = "2.0"
     md.modelName = system.name
-    md.guid = "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, f"camless-fmu/container/{system.name}/{__version__}")
+    # the build, the GUIDs of the FMUs inside, their wiring and what is exposed name the container
+    key = json.dumps([__version__, system.name, step, [(c.name, mds[c.name].guid) for c in system.components],
+                      sorted(map(str, system.connections)), exposed])
+    md.guid = "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, f"camless-fmu/container/{key}")
+    md.version = __version__
     md.description = f"{system.name}: {len(comps)} FMUs in fmpy's container FMU (Jacobi, fixed step {step} s)"
     md.generationTool = f"camless-fmu {__version__} with fmpy.container_fmu"
     md.coSimulation = CoSimulation()

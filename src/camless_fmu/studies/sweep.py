@@ -62,7 +62,8 @@ def worker_fmu_dir(blobs: dict, digest: str, root=None) -> Path:
 
 
 def versions() -> dict:
-    """What a sweep needs to be the same on every worker."""
+    """What a sweep needs to be the same on every worker: the build of camless-fmu (its
+    ``__version__`` names the sources), pythonfmu and fmpy."""
     import fmpy
     import pythonfmu
 
@@ -252,5 +253,5 @@ def check_workers(client, mine: dict | None = None) -> int:
     if bad:
         lines = [f"{w}: {', '.join(f'{k} {v[k]} (here {mine[k]})' for k in mine if v.get(k) != mine[k])}"
                  for w, v in bad.items()]
-        raise SweepError("workers with other versions than this client:\n  " + "\n  ".join(lines))
+        raise SweepError("workers with another build or other versions than this client:\n  " + "\n  ".join(lines))
     return len(theirs)
