@@ -46,6 +46,25 @@ def without_the_project() -> str:
         "    raise AssertionError(f'the project is still importable: {camless_fmu.__file__}')\n")
 
 
+def pressure_is_driven_to_its_clamp(hy, p_before: float, v_before: float) -> bool:
+    """After a step of the hydraulic plant ``hy`` (pressure ``p_before`` and valve velocity
+    ``v_before`` before it): the pressure is finite, and it sits on its clamp (+p_S or -p_S)
+    only where the chamber's flow drives it there (into the chamber for +p_S: Q_th - A_e v > 0
+    at the start or the end of the step; out of it for -p_S) or where it already sat.
+
+    The clamp alone keeps |p| <= p_S, and it maps a NaN pressure to +p_S: neither makes this
+    hold, a wrong sign of the flow law or a NaN would break it."""
+    import math
+
+    p, limit = hy.pressure, hy.p.p_S
+    if not math.isfinite(p) or abs(p) > limit:
+        return False
+    if abs(p) < limit or p == p_before:
+        return True
+    flows = [hy.Q_th - hy.A_e * v for v in (v_before, hy.v)]
+    return max(flows) > 0 if p > 0 else min(flows) < 0
+
+
 def scratch_package(tmp_path, edits=()):
     """A copy of the package this session runs (its compiled modules and their manifest
     included) in a folder of its own, with ``edits`` ((file below the package, old, new)) made

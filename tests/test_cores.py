@@ -13,6 +13,7 @@ from camless_fmu.physics.params import (ControllerParams, HydraulicParams, LiftP
 from camless_fmu.physics.piezo import PiezoElectrical
 from camless_fmu.physics.servo import ServoValve
 from camless_fmu.physics.sizing import event_demand
+from conftest import pressure_is_driven_to_its_clamp
 
 H = 20e-6
 
@@ -105,8 +106,11 @@ def test_cores_stable_for_any_step_up_to_100us(h):
         V = 75 + 60 * math.sin(2 * math.pi * 400 * k * h)
         pz.step(V, sv.F_z, h)
         sv.step(pz.dx_p, hy.F_sk, h)
+        p0, v0 = hy.pressure, hy.v
         hy.step(sv.x_sk, 0.0, h)
-        assert abs(pz.V_z) < 200 and abs(sv.x) < 1e-3 and abs(hy.pressure) <= hy.p.p_S
+        assert abs(pz.V_z) < 200 and abs(sv.x) < 1e-3
+        assert pressure_is_driven_to_its_clamp(hy, p0, v0), (k, hy.pressure, hy.Q_th, hy.v)
+        assert math.isfinite(hy.v) and 0.0 <= hy.x_v < 0.02
 
 
 # -- consistency rules of the parameter set -------------------------------------------------------

@@ -93,11 +93,13 @@ def test_ssp_round_trip_and_fmpy_simulate_ssp(fmu_dir, tmp_path, drive):
         # measured: 1.0e-9 m (the lift-off instant located on slightly different floats)
         np.testing.assert_allclose(x_fmpy, x_ours, rtol=0, atol=1e-6 * LIFT)
     else:
-        # fmpy keeps time as a running sum: differences of 1e-11 s in the sample times, which
-        # the closed loop amplifies. The runs agree in what they achieve, not sample by sample.
-        e_f = np.abs(x_fmpy - theirs["lift.x_v_ref"][:n]).max()
-        e_o = np.abs(x_ours - ours["lift.x_v_ref"][1:n + 1]).max()
-        assert e_f == pytest.approx(e_o, rel=0.3)
+        # fmpy keeps time as a running sum (differences of 1e-11 s in the sample times) and the
+        # closed loop carries them along, far below 8 nm sample by sample; both track the profile
+        # within 2 % of the lift from fmpy's zero start, open the valve and close it.
+        np.testing.assert_allclose(x_fmpy, x_ours, rtol=0, atol=1e-6 * LIFT)
+        for x, ref in ((x_fmpy, theirs["lift.x_v_ref"][:n]), (x_ours, ours["lift.x_v_ref"][1:n + 1])):
+            assert np.abs(x - ref).max() < 0.02 * LIFT
+            assert x.max() > 0.9 * LIFT and x[-1] == 0.0
 
 
 def test_parameters_travel_through_the_ssp(fmu_dir, tmp_path):

@@ -8,7 +8,7 @@ from fmpy.fmi1 import FMICallException
 from hypothesis import given, settings, strategies as st
 
 from camless_fmu.fmi.registry import SPECS
-from conftest import rewrite_zip
+from conftest import pressure_is_driven_to_its_clamp, rewrite_zip
 from camless_fmu.physics.hydraulic import HydraulicPlant
 from camless_fmu.cosim.master import CoSimulationError, FmuSlave, Master, MasterError
 from standins import PythonSlave
@@ -188,8 +188,10 @@ def test_mechanics_creates_no_energy(inputs):
 def test_hydraulic_bounded_inputs_give_finite_outputs(inputs):
     hy = HydraulicPlant()
     for xsk, fext in inputs:
+        p0, v0 = hy.pressure, hy.v
         hy.step(xsk, fext, 20e-6)
-        assert math.isfinite(hy.x_v) and hy.x_v >= 0 and abs(hy.pressure) <= hy.p.p_S
+        assert math.isfinite(hy.x_v) and hy.x_v >= 0 and math.isfinite(hy.v)
+        assert pressure_is_driven_to_its_clamp(hy, p0, v0), (hy.pressure, hy.Q_th, hy.v)
 
 
 # -- long runs (short version; benchmarks/soak.py runs 1000 cycles) ---------------------------------
