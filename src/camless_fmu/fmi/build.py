@@ -52,11 +52,20 @@ def _module_file(name: str) -> Path:
     return pkg if pkg.exists() else PACKAGE_DIR / rel.with_suffix(".py")
 
 
+_IMPORTS: dict = {}     # (path, mtime, size) -> the camless_fmu modules the file imports
+
+
 def _imports(path: Path, source: str | None = None) -> set[str]:
     """The ``camless_fmu`` modules a source file (or its ``source`` text) imports, at any depth
-    of its code."""
+    of its code (a file's answer is kept while it is unchanged)."""
+    if source is None:
+        st = path.stat()
+        key = (str(path), st.st_mtime_ns, st.st_size)
+        if key not in _IMPORTS:
+            _IMPORTS[key] = _imports(path, path.read_text())
+        return set(_IMPORTS[key])
     found = set()
-    for node in ast.walk(ast.parse(path.read_text() if source is None else source, str(path))):
+    for node in ast.walk(ast.parse(source, str(path))):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             if node.module.split(".")[0] == "camless_fmu":
                 found.add(node.module)
@@ -128,9 +137,11 @@ def _closure(todo, seen, script: str) -> dict[str, Path]:
                 raise ValueError(f"{script} imports {name}, which has no source file")
             todo.extend(_imports(f))
     files = {}
+    # compiled modules are shipped together or not at all: none while any one is stale
+    compiled = not stale_extensions()
     for name in sorted(seen):
         f = _module_file(name)
-        for g in (f, _extension_file(f)):
+        for g in (f, _extension_file(f) if compiled else None):
             if g is not None:
                 files["camless_fmu/" + g.relative_to(PACKAGE_DIR).as_posix()] = g
     return files
@@ -139,10 +150,8 @@ def _closure(todo, seen, script: str) -> dict[str, Path]:
 def _extension_file(source: Path) -> Path | None:
     """The compiled extension module built from ``source`` for this interpreter, if there is one
     (``camless_fmu._compiled``): the FMU carries it beside the ``.py``, which a Python of
-    another ABI imports instead. None for every module while any extension of the package is
-    stale (:func:`stale_extensions`): compiled modules are used together or not at all."""
-    if stale_extensions():
-        return None
+    another ABI imports instead (unless a compiled module of the package is stale,
+    :func:`stale_extensions`)."""
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
         f = source.with_name(source.stem + suffix)
         if f.exists():
@@ -164,13 +173,14 @@ def stale_extensions() -> list:
     return found
 
 
-def build_records(model_name: str, fmi: int = 2) -> dict[str, bytes]:
+def build_records(model_name: str, fmi: int = 2, files: dict | None = None) -> dict[str, bytes]:
     """Archive name under ``resources/`` -> contents, for the records the build writes into the
-    FMU's package: its build name, and the manifest entries of the compiled modules it carries."""
+    FMU's package: its build name, and the manifest entries of the compiled modules it carries
+    (of ``files``, default :func:`runtime_files`)."""
     out = {f"camless_fmu/{_version.RECORD}": (__version__ + "\n").encode()}
     modules = {}
     manifest = _compiled.read_manifest(PACKAGE_DIR)
-    for arc, f in runtime_files(model_name, fmi).items():
+    for arc, f in (files if files is not None else runtime_files(model_name, fmi)).items():
         if not arc.endswith(".py"):
             rel = f.relative_to(PACKAGE_DIR).parts
             name = ".".join(("camless_fmu", *rel[:-1], f.name.split(".", 1)[0]))
@@ -213,8 +223,9 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
     for name in names:
         with tempfile.TemporaryDirectory(prefix="camless_build_") as tmp:
             tmp = Path(tmp)
-            files = {arc: src.read_bytes() for arc, src in runtime_files(name, fmi=fmi).items()}
-            for arc, data in {**files, **build_records(name, fmi=fmi)}.items():
+            sources = runtime_files(name, fmi=fmi)
+            files = {arc: src.read_bytes() for arc, src in sources.items()}
+            for arc, data in {**files, **build_records(name, fmi=fmi, files=sources)}.items():
                 target = tmp / arc
                 target.parent.mkdir(parents=True, exist_ok=True)
                 target.write_bytes(data)
@@ -250,8 +261,9 @@ def _fmu_matches_spec(path: Path, spec) -> bool:
             names = [v.get("name") for v in root.iter("ScalarVariable")]
             if names != [v["name"] for v in spec.variables()]:
                 return False
-            files = {arc: f.read_bytes() for arc, f in runtime_files(spec.model_name).items()}
-            files.update(build_records(spec.model_name))
+            sources = runtime_files(spec.model_name)
+            files = {arc: f.read_bytes() for arc, f in sources.items()}
+            files.update(build_records(spec.model_name, files=sources))
             shipped = {n[len("resources/"):] for n in z.namelist()
                        if n.startswith("resources/camless_fmu/") and not n.endswith("/")}
             if shipped != set(files):
