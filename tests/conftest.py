@@ -114,13 +114,16 @@ def fmu(fmu_dir):
 
 def rewrite_zip(src, dest, edit, extra=()):
     """Copy the archive ``src`` to ``dest``; ``edit(name, data)`` returns the new bytes of a member,
-    or None to leave it out; ``extra`` is (file, name in the archive) pairs to add."""
+    or None to leave it out; ``extra`` is (file, name in the archive) pairs to add. The members
+    are stored uncompressed (what a test changes is their content, and deflating the FMUs an SSP
+    packs costs a second)."""
     import zipfile
 
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
         for item in zin.infolist():
             data = edit(item.filename, zin.read(item))
             if data is not None:
+                item.compress_type = zipfile.ZIP_STORED
                 zout.writestr(item, data)
         for path, name in extra:
             zout.write(path, name)

@@ -104,6 +104,7 @@ def test_a_view_holds_every_value_of_its_record_to_the_bit(view, record):
     assert v.record is record
 
 
+@pytest.mark.slow
 def test_compiled_and_python_step_paths_give_the_same_trajectories(tmp_path):
     """Every closed-loop case of tests/golden.py (the monolithic loop in configurations that take
     every branch of the cores, and the master under Jacobi and a source-first order) run with

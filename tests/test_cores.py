@@ -18,11 +18,11 @@ from conftest import pressure_is_driven_to_its_clamp
 H = 20e-6
 
 
-def _piecewise_ivp(rhs, x0, inputs, h=H):
+def _piecewise_ivp(rhs, x0, inputs, h=H, atol=1e-14):
     """Reference: Radau with rtol 1e-10 over each held-input interval."""
     out, x = [], np.array(x0, float)
     for u in inputs:
-        sol = solve_ivp(lambda t, y: rhs(y, u), (0.0, h), x, method="Radau", rtol=1e-10, atol=1e-14)
+        sol = solve_ivp(lambda t, y: rhs(y, u), (0.0, h), x, method="Radau", rtol=1e-10, atol=atol)
         x = sol.y[:, -1]
         out.append(x.copy())
     return np.array(out)
@@ -58,7 +58,11 @@ def test_servo_accuracy_against_radau(kind):
     n = 300
     d = np.full(n, 40e-6) if kind == "step" else _chirp(n, 0.0, 60e-6)
     F = np.zeros(n) if kind == "step" else 5.0 * np.sin(np.arange(n) * 0.05)
-    ref = _piecewise_ivp(lambda y, u: sv.rhs(y[0], y[1], u[0], u[1]), [0.0, 0.0], list(zip(d, F)))
+    # the velocity's absolute tolerance 1e-12 m/s (1e-11 of its peak): at 1e-14 m/s, below the
+    # rounding of the acceleration of a servo at rest, Radau took 120 steps per interval once the
+    # step response had settled (80 s); the reference moves by 2e-12 of its peak
+    ref = _piecewise_ivp(lambda y, u: sv.rhs(y[0], y[1], u[0], u[1]), [0.0, 0.0], list(zip(d, F)),
+                         atol=[1e-14, 1e-12])
     got = []
     for a, b in zip(d, F):
         sv.step(a, b, H)

@@ -66,6 +66,7 @@ def _fmpy_parameter_set(system):
     return ps
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("drive", ["constant", "closed loop"])
 def test_ssp_round_trip_and_fmpy_simulate_ssp(fmu_dir, tmp_path, drive):
     """The exported .ssp runs in fmpy.ssp.simulate_ssp; with the same scheme (Jacobi), the same result."""
@@ -111,6 +112,7 @@ def test_parameters_travel_through_the_ssp(fmu_dir, tmp_path):
     assert r["lift.x_v_ref"].max() == pytest.approx(6e-3, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_swapping_the_controller_is_one_source_change(fmu_dir, tmp_path):
     ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
     # edit the archive: the controller element's source, and the new FMU beside it
@@ -173,8 +175,14 @@ def test_unknown_component_or_parameter_in_a_scenario(fmu_dir, tmp_path):
         run_scenario(sc, out_dir=tmp_path, fmu_dir=fmu_dir)
 
 
-def _edited_ssp(fmu_dir, tmp_path, old, new):
-    ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
+@pytest.fixture(scope="module")
+def nominal_ssp(fmu_dir, tmp_path_factory):
+    """The default system written as SSP once (it packs the five FMUs): the damaged files below
+    are made from it."""
+    return write_ssp(default_system(fmu_dir), tmp_path_factory.mktemp("ssp") / "a.ssp")
+
+
+def _edited_ssp(ssp, tmp_path, old, new):
     def edit(name, data):
         if name == "SystemStructure.ssd":
             assert old.encode() in data
@@ -184,22 +192,22 @@ def _edited_ssp(fmu_dir, tmp_path, old, new):
     return rewrite_zip(ssp, tmp_path / "bad.ssp", edit)
 
 
-def test_connection_to_a_missing_port(fmu_dir, tmp_path):
-    bad = _edited_ssp(fmu_dir, tmp_path, 'endConnector="x_sk"', 'endConnector="x_servo"')
+def test_connection_to_a_missing_port(nominal_ssp, tmp_path):
+    bad = _edited_ssp(nominal_ssp, tmp_path, 'endConnector="x_sk"', 'endConnector="x_servo"')
     with pytest.raises(SystemError_, match="HydraulicValvePlant|no input 'x_servo'"):
         validate_system(read_ssp(bad, extract_to=tmp_path / "x"))
 
 
-def test_unit_mismatch_between_connected_ports(fmu_dir, tmp_path):
-    bad = _edited_ssp(fmu_dir, tmp_path, 'startElement="servo" startConnector="x_sk"',
+def test_unit_mismatch_between_connected_ports(nominal_ssp, tmp_path):
+    bad = _edited_ssp(nominal_ssp, tmp_path, 'startElement="servo" startConnector="x_sk"',
                       'startElement="servo" startConnector="F_z"')
     with pytest.raises(SystemError_, match=r"unit mismatch, output in N and input in m"):
         validate_system(read_ssp(bad, extract_to=tmp_path / "x"))
 
 
 @pytest.mark.parametrize("damage", ["not a zip", "truncated", "no ssd", "bad xml", "missing fmu"])
-def test_malformed_ssp_files(fmu_dir, tmp_path, damage):
-    ssp = write_ssp(default_system(fmu_dir), tmp_path / "a.ssp")
+def test_malformed_ssp_files(nominal_ssp, tmp_path, damage):
+    ssp = nominal_ssp
     bad = tmp_path / "bad.ssp"
     raw = ssp.read_bytes()
     if damage == "not a zip":
@@ -230,6 +238,7 @@ def test_broken_fmu_is_reported(tmp_path, fmu_dir):
 
 
 # -- runs and their result folders ----------------------------------------------------------------
+@pytest.mark.slow
 def test_cli_run_default_writes_the_result_folder(fmu_dir, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     rc = cli(["run", "--fmus", str(fmu_dir), "--out", "results", "--no-progress"])
@@ -264,6 +273,7 @@ def test_failed_run_keeps_what_it_computed(fmu_dir, tmp_path, capsys):
     assert (folder / "signals.csv").exists()
 
 
+@pytest.mark.slow
 def test_cli_validate_list_and_export(fmu_dir, tmp_path, capsys):
     assert cli(["validate", *map(str, sorted(fmu_dir.glob("*.fmu")))]) == 0
     assert cli(["list", "ports", str(fmu_dir / "HydraulicValvePlant.fmu")]) == 0

@@ -11,6 +11,8 @@ from camless_fmu.studies.runner import simulate_system
 from camless_fmu.cosim.system import default_system
 from camless_fmu.fmi.registry import SPECS
 
+pytestmark = pytest.mark.slow       # the FMI 3.0 FMUs are built for this module
+
 
 @pytest.fixture(scope="module")
 def fmu3_dir(tmp_path_factory):

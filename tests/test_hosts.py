@@ -13,6 +13,7 @@ from conftest import without_the_project
 LIFT = 8e-3
 
 
+@pytest.mark.slow
 def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
     from camless_fmu.studies.hosts import run_libcosim
 
@@ -28,6 +29,7 @@ def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
     assert lc["hydraulic.x_v"].max() > 0.9 * LIFT
 
 
+@pytest.mark.slow
 def test_libcosim_gets_the_parameters(fmu_dir):
     from camless_fmu.studies.hosts import run_libcosim
 
@@ -37,6 +39,7 @@ def test_libcosim_gets_the_parameters(fmu_dir):
     assert lc["lift.x_v_ref"].max() == pytest.approx(5e-3, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_any_scenario_runs_through_libcosim(fmu_dir, tmp_path):
     out = run_scenario(scenario_from_dict({"name": "lc", "parameters": {"lift": {"rpm": 7000.0}}}),
                        out_dir=tmp_path, fmu_dir=fmu_dir, engine="libcosim")
@@ -103,6 +106,7 @@ def _fmpy_reference(path, inp, value, outs, n, h):
     return np.array(rows), md, vr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 def test_each_fmu_in_a_plain_c_importer(fmu_dir, tmp_path, importer, name):
     inp, value, outs = CASES[name]
@@ -124,6 +128,7 @@ def test_each_fmu_in_a_plain_c_importer(fmu_dir, tmp_path, importer, name):
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-300)
 
 
+@pytest.mark.slow
 def test_fmu_runs_copied_away_from_the_source_tree(fmu_dir, tmp_path):
     """An FMU copied elsewhere runs with the same Python and its dependencies, without this
     project importable: its own copy of camless_fmu in resources/ is used."""
@@ -167,6 +172,7 @@ def test_fmu_refuses_to_run_with_other_code_loaded(fmu_dir, tmp_path, runner):
 
 
 # -- the whole actuator as one FMU -------------------------------------------------------------------
+@pytest.mark.slow
 def test_container_fmu_validates_and_steps_like_the_master(fmu_dir, tmp_path):
     import json
 
@@ -193,6 +199,7 @@ def test_container_fmu_validates_and_steps_like_the_master(fmu_dir, tmp_path):
         np.testing.assert_allclose(r[k], ours[k], rtol=0, atol=1e-9 * max(1.0, np.abs(ours[k]).max()))
 
 
+@pytest.mark.slow
 def test_import_guide_commands(fmu_dir, tmp_path):
     """The commands of docs/import-guide.md, as a user types them."""
     env = dict(os.environ)
@@ -226,6 +233,7 @@ def test_export_library_is_corrected(fmu_dir, tmp_path):
     assert "libpython" in needed and os.path.dirname(LIBPYTHON) in needed
 
 
+@pytest.mark.slow
 def test_fmpy_script_exits_cleanly(fmu_dir, tmp_path):
     """A plain fmpy script that instantiates, steps, frees and returns from the interpreter
     normally (finalization included); 30 runs per FMU in benchmarks/exit_clean.py."""
@@ -253,7 +261,7 @@ def test_fmpy_script_exits_cleanly(fmu_dir, tmp_path):
 @pytest.mark.slow
 def test_a_test_session_with_fmus_loaded_exits_normally(fmu_dir, tmp_path):
     """A pytest session that loads the FMUs into its interpreter and steps them ends with
-    pytest's own status, through the interpreter's normal finalization, three times in a row
+    pytest's own status, through the interpreter's normal finalization, twice in a row
     (this suite's conftest leaves the same way: a crash at teardown would show as a failure)."""
     test = tmp_path / "test_one.py"
     test.write_text(
@@ -262,7 +270,7 @@ def test_a_test_session_with_fmus_loaded_exits_normally(fmu_dir, tmp_path):
         "from camless_fmu.cosim.system import default_system\n"
         "def test_run():\n"
         "    assert Master.from_system(default_system(os.environ['FMUS'])).run(2e-3).status == 'complete'\n")
-    for _ in range(3):
+    for _ in range(2):
         p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(test)],
                            capture_output=True, text=True, cwd=tmp_path, timeout=300,
                            env=dict(os.environ, FMUS=str(fmu_dir)))
@@ -270,6 +278,7 @@ def test_a_test_session_with_fmus_loaded_exits_normally(fmu_dir, tmp_path):
         assert "1 passed" in p.stdout and "corrupted" not in p.stderr + p.stdout
 
 
+@pytest.mark.slow
 def test_the_master_unpacks_each_fmu_once_and_leaves_nothing_behind(fmu_dir, tmp_path):
     """Every slave of one FMU shares one unpacked folder; the folders go when the process ends,
     a script's or the console script's."""

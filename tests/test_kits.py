@@ -21,6 +21,7 @@ def test_every_declared_fmu_has_a_kit():
     assert all(kit.model == name for name, kit in KITS.items())
 
 
+@pytest.mark.slow
 def test_every_kit_passes_fmpys_validator(kits):
     from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 
@@ -33,6 +34,7 @@ def test_every_kit_passes_fmpys_validator(kits):
         assert "check-import" in (folder / "ReadMe.md").read_text()
 
 
+@pytest.mark.slow
 def test_kit_inputs_exercise_the_component(kits):
     ref = {m: read_csv(kit_dir(kits, m) / f"{m}_ref.csv") for m in KITS}
     assert np.ptp(ref["PiezoElectrical"]["V_a"]) > 15.0               # through the band both ways
@@ -42,6 +44,7 @@ def test_kit_inputs_exercise_the_component(kits):
     assert np.ptp(ref["MechanicalServoValve"]["x_sk"]) > 0.3e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("host", list(REPLAYS))
 def test_each_kit_replayed_in_a_host_passes_check_import(kits, host, tmp_path):
     for model in KITS:
@@ -49,6 +52,7 @@ def test_each_kit_replayed_in_a_host_passes_check_import(kits, host, tmp_path):
         assert cli(["check-import", model, str(result), "--kits", str(kits)]) == 0, (host, model)
 
 
+@pytest.mark.slow
 def test_a_wrong_result_fails_with_the_signal_named(kits, tmp_path, capsys):
     model = "MechanicalServoValve"
     ref = read_csv(kit_dir(kits, model) / f"{model}_ref.csv")
@@ -73,6 +77,7 @@ def test_a_wrong_result_fails_with_the_signal_named(kits, tmp_path, capsys):
                 "--plot", str(plot)]) == 1 and plot.exists()
 
 
+@pytest.mark.slow
 def test_check_import_refuses_what_it_cannot_read(kits, tmp_path, capsys):
     assert cli(["check-import", "NoSuchModel", str(tmp_path / "x.csv"), "--kits", str(kits)]) == 1
     assert "no kit for 'NoSuchModel'" in capsys.readouterr().err
@@ -81,6 +86,7 @@ def test_check_import_refuses_what_it_cannot_read(kits, tmp_path, capsys):
     assert cli(["check-import", "MechanicalServoValve", str(bad), "--kits", str(kits)]) == 1
 
 
+@pytest.mark.slow
 def test_the_guides_three_steps_run_as_written(fmu_dir, tmp_path):
     """The commands of "Prove your import in three steps" in docs/import-guide.md, in a fresh folder."""
     import os

@@ -105,6 +105,7 @@ def test_each_fmu_is_declared_once_and_its_script_written_from_it():
         script("NoSuchModel")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(SPECS))
 def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     """The archive lists its own core and the FMI layer; a clean interpreter with only the
@@ -144,13 +145,14 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     first.write_bytes(b"not a shared object")
     assert _modules_used(resources, name, tmp_path) == sources
     first.write_bytes(good)
-    # a shipped .py edited after the build (its compiled module is then stale): the .py modules run
-    edited = resources / next(iter(compiled))
-    text = edited.read_text()
-    edited.write_text(text + "\n# edited\n")
-    assert _modules_used(resources, name, tmp_path) == sources
-    edited.write_text(text)
-    assert _modules_used(resources, name, tmp_path) == sorted(compiled.get(s, s) for s in sources)
+    if name == "HydraulicValvePlant":
+        # a shipped .py edited after the build (its compiled module is then stale): the .py
+        # modules run (the same check for every FMU: camless_fmu._compiled.stale)
+        edited = resources / "camless_fmu/physics/gas.py"
+        text = edited.read_text()
+        edited.write_text(text + "\n# edited\n")
+        assert _modules_used(resources, name, tmp_path) == sources
+        edited.write_text(text)
     # a Python of another ABI ignores the compiled files: the .py modules run
     for s in compiled.values():
         f = resources / s

@@ -30,6 +30,7 @@ REC = ["hydraulic.x_v", "controller.V_in", "piezo.V_z", "servo.x_sk", "hydraulic
 
 
 # -- every parameter, every bad value -------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(SPECS))
 def test_every_parameter_at_negative_zero_nan_and_infinite(fmu, runner, name):
     params = [v for v in SPECS[name].variables() if v["causality"] == "parameter" and v["kind"] == "real"]
@@ -115,6 +116,7 @@ def test_fault_in_the_middle_of_a_run_keeps_the_results(fmu_dir):
 
 
 # -- determinism and restart ------------------------------------------------------------------------
+@pytest.mark.slow
 def test_same_scenario_twice_is_bit_identical(fmu_dir):
     sc = scenario_from_dict({"name": "d", "position_sensor": True, "parameters": {"sensor": {"noise_rms": 5e-6}}})
     a = run_scenario(sc, fmu_dir=fmu_dir, write=False).result
@@ -195,6 +197,7 @@ def test_hydraulic_bounded_inputs_give_finite_outputs(inputs):
 
 
 # -- long runs (short version; benchmarks/soak.py runs 1000 cycles) ---------------------------------
+@pytest.mark.slow
 def test_repeated_cycles_do_not_drift(fmu_dir):
     import tracemalloc
 

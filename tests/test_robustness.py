@@ -95,6 +95,7 @@ def test_sampled_observer_follows_a_ramping_disturbance_without_lag():
     assert found[2] < 0.001 and found[2] < found[1] / 5
 
 
+@pytest.mark.slow
 def test_twenty_cycles_of_varying_gas_force(fmu_dir):
     """The cycle-to-cycle scenario: gas force peak drawn per cycle within +-30 %; every cycle
     tracks within 1 % and lands below 0.15 m/s (measured worst: 0.26 %, 0.048 m/s)."""
@@ -167,6 +168,7 @@ def _monolithic_plant(plant: dict) -> dict:
     return err, (float(r["v_seat"].max()) if r["x_v"][-1] <= 0.0 else math.inf)
 
 
+@pytest.mark.slow
 def test_monte_carlo_of_the_report_meets_its_percentiles():
     """The 200 plants of `camless-fmu report robustness` (the same draw), Gauss-Seidel data flow:
     95th percentile of the error <= 1.5 % of the lift, of the landing <= 0.2 m/s, every plant

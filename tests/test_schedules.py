@@ -45,6 +45,7 @@ def test_jacobi_tracks_within_one_percent(fmu_dir, rpm):
 
 @pytest.mark.parametrize("scheme, order", [("gauss-seidel", None), ("gauss-seidel", SOURCE_FIRST), ("jacobi", None)],
                          ids=["gs", "gs-source-first", "jacobi"])
+@pytest.mark.slow
 def test_every_cycle_of_a_long_run_meets_the_figures(fmu_dir, scheme, order):
     """Three cycles at 8000 rpm: the dwell leaves the actuator ready for the next event."""
     s = default_system(fmu_dir)
@@ -136,6 +137,7 @@ def test_rest_detection_accepts_a_profile_resting_at_1e9_m():
     assert not c.at_rest(2e-6, 0.0) and not c.at_rest(1e-9, 0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rpm, error, landing", [(8000.0, 0.0058, 0.095), (7000.0, 0.0056, 0.074)])
 def test_renault_fmu_container_in_parallel_mode(fmu_dir, rpm, error, landing):
     """Renault's FMU Container (a compiled C host, parallel mode: Jacobi) gives the figure of
@@ -155,6 +157,7 @@ def test_renault_fmu_container_in_parallel_mode(fmu_dir, rpm, error, landing):
     assert np.abs(np.diff(V0)).max() < 1.0 and np.ptp(V0) < 15.0
 
 
+@pytest.mark.slow
 def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
     """Each FMU carries only its part of camless_fmu; loaded into one interpreter that has no
     camless_fmu of its own (the FMU Container run by fmpy in a clean process), each finds its own

@@ -18,6 +18,7 @@ def test_parse_grid():
         parse_grid(["rpm=1"])
 
 
+@pytest.mark.slow
 def test_tiny_sweep_on_a_local_cluster_with_a_failing_point(fmu_dir, tmp_path):
     grid = {"lift.rpm": [7000.0, 8000.0], "controller.model.K_q": [3.2749405, -1.0]}
     rows = run_sweep(grid, tmp_path, fmu_dir=fmu_dir, workers=2, progress=False)
@@ -38,6 +39,7 @@ def test_tiny_sweep_on_a_local_cluster_with_a_failing_point(fmu_dir, tmp_path):
     assert all(p.stat().st_size > 0 for p in tmp_path.glob("*.png"))
 
 
+@pytest.mark.slow
 def test_random_plants_on_a_local_cluster_in_order_and_quietly(fmu_dir, tmp_path, caplog):
     """The Monte-Carlo path: a list of points (plants drawn at random), rows in their order,
     and none of the cluster's INFO log unless asked for."""
@@ -54,6 +56,7 @@ def test_random_plants_on_a_local_cluster_in_order_and_quietly(fmu_dir, tmp_path
     assert not [r for r in caplog.records if r.name.startswith("distributed") and r.levelno < logging.WARNING]
 
 
+@pytest.mark.slow
 def test_a_separate_worker_runs_points_from_shipped_fmus(fmu_dir, tmp_path):
     """A scheduler and a worker started as their own processes (``dask scheduler``, ``dask
     worker``), the worker in a folder of its own; the FMUs reach it as bytes and the folder they
