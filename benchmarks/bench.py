@@ -294,17 +294,31 @@ def _tables(rows) -> tuple[str, str]:
     return "\n".join(readme) + "\n\n" + summary, "\n".join(perf) + "\n\n" + summary
 
 
+def quotes(rows) -> dict:
+    """The sentences of the documents that quote the run (between ``<!-- begin: python
+    benchmarks/bench.py --docs: NAME -->`` and the matching end marker), by name."""
+    by = {r["case"]: r for r in rows if "us_per_step" in r}
+    gs, bare = by["master-gs"], by["bare-fmi"]
+    return {"step": (f"* a communication step of the five-FMU actuator costs {gs['us_per_step']:.1f} µs in this "
+                     f"master (Gauss-Seidel) and {bare['us_per_step']:.1f} µs in a bare loop of raw FMI calls "
+                     f"([performance.md](performance.md), `benchmarks/bench.json`): the co-simulation runs at "
+                     f"{gs['rtf']:.2f} of real time;")}
+
+
 def _splice_docs(rows):
-    """Write the run's tables into README.md and docs/performance.md between their markers."""
+    """Write the run's tables into README.md and docs/performance.md between their markers, and
+    the sentences quoting it into docs/import-guide.md."""
     from camless_fmu.analysis.docgen import between_markers
 
     root = Path(__file__).resolve().parents[1]
     readme, perf = _tables(rows)
     command = "python benchmarks/bench.py --docs"
-    for doc, text in ((root / "README.md", readme), (root / "docs" / "performance.md", perf)):
-        body = between_markers(doc.read_text(), command, text)
+    parts = [(root / "README.md", command, readme), (root / "docs" / "performance.md", command, perf)]
+    parts += [(root / "docs" / "import-guide.md", f"{command}: {name}", text) for name, text in quotes(rows).items()]
+    for doc, marker, text in parts:
+        body = between_markers(doc.read_text(), marker, text)
         if body is None:
-            raise SystemExit(f"{doc}: no markers <!-- begin: {command} --> ... <!-- end: {command} -->")
+            raise SystemExit(f"{doc}: no markers <!-- begin: {marker} --> ... <!-- end: {marker} -->")
         doc.write_text(body)
         print(f"wrote the tables into {doc}")
 

@@ -50,7 +50,7 @@ def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir)
         return out
 
     errs = errors(MODEL_BASED, (20e-6, 10e-6, 5e-6))
-    # measured: 0.28 %, 0.14 %, 0.06 % of the lift
+    # the figures: the coupling table of `camless-fmu report coupling` (docs/results/coupling.md)
     assert errs[20e-6] < 0.005
     assert errs[20e-6] > errs[10e-6] > errs[5e-6]
     assert errors({}, (20e-6,))[20e-6] < 0.005

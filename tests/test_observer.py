@@ -41,7 +41,7 @@ def test_a_constant_flow_disturbance_is_found():
 
 def test_observer_cancels_a_wrong_flow_gain_in_closed_loop(fmu_dir):
     """Discharge coefficient 20 % low (the controller keeps its nominal flow gain), 8000 rpm, GS:
-    measured 5.39 % of the lift without the observer, 0.47 % with it."""
+    the observer takes the error from several per cent of the lift to below 1 %."""
     def run(dob):
         s = default_system(fmu_dir)
         s.component("hydraulic").parameters["C_d"] = 0.61 * 0.8

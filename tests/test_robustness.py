@@ -35,8 +35,8 @@ def _run(fmu_dir, changes, scheme="gauss-seidel", controller=None, cycles=1.0):
 @pytest.mark.parametrize("name, changes", ACCEPTANCE, ids=[a for a, _ in ACCEPTANCE])
 def test_one_plant_change_at_a_time_tracks_and_lands(fmu_dir, name, changes):
     """8000 rpm, Gauss-Seidel, 20 us, controller at its defaults: within 1.0 % of the lift and
-    landing below 0.15 m/s (measured: 0.23-0.38 %, 0.048-0.075 m/s); nominal within 0.5 % and
-    0.1 m/s."""
+    landing below 0.15 m/s; nominal within 0.5 % and 0.1 m/s (the figures: ``camless-fmu report
+    robustness``)."""
     values = {k: (v if op == "=" else v * nominal_value(k)) for k, (op, v) in changes.items()}
     m = metrics(_run(fmu_dir, values))
     limit_e, limit_v = (0.005, 0.1) if not changes else (0.01, 0.15)
@@ -76,7 +76,7 @@ def test_sampled_observer_places_every_pole_at_exp_minus_omega_ts(omega):
 
 def test_sampled_observer_follows_a_ramping_disturbance_without_lag():
     """Free flight on the observer's own model with a flow disturbance that ramps: the order-2
-    observer ends on it (measured 0.02 % off), the order-1 one lags (0.23 %)."""
+    observer ends on it, the order-1 one lags."""
     m, Ts = ControllerModel(), 20e-6
     A_e = m.A_AK + m.K2Lidx
     found = {}
@@ -98,7 +98,7 @@ def test_sampled_observer_follows_a_ramping_disturbance_without_lag():
 @pytest.mark.slow
 def test_twenty_cycles_of_varying_gas_force(fmu_dir):
     """The cycle-to-cycle scenario: gas force peak drawn per cycle within +-30 %; every cycle
-    tracks within 1 % and lands below 0.15 m/s (measured worst: 0.26 %, 0.048 m/s)."""
+    tracks within 1 % and lands below 0.15 m/s."""
     out = run_scenario(SCENARIO_DIR / "gas-variation-8000rpm.toml", fmu_dir=fmu_dir, write=False)
     per = cycle_metrics(out.result, 120.0 / 8000.0)
     assert len(per) == 20

@@ -1,8 +1,8 @@
 """The closed loop in any host schedule: Gauss-Seidel in both orders, Jacobi, libcosim.
 
-Measured with the FMUs and the default parameters (no setting knows the host). Figures at the
-time of writing (8000 / 7000 rpm): GS controller first 0.41 / 0.45 %, GS source first 0.25 /
-0.46 %, Jacobi 0.67 / 0.58 % of the lift; landing 0.057 / 0.046, 0.056 / 0.050, 0.095 / 0.080 m/s.
+Measured with the FMUs and the default parameters (no setting knows the host); the tests hold
+bounds, the figures of each schedule are those of the recorded run of ``camless-fmu report
+hosts`` (``docs/results/hosts.json``, quoted in the README and the import guide from there).
 """
 
 import numpy as np
@@ -71,14 +71,14 @@ def test_start_is_quiet_and_the_dwell_settles(fmu_dir):
     assert np.ptp(V[first]) < 5.0 and np.ptp(x_p[first]) < 1e-6
     landed = np.where((t > 5e-3) & (res["hydraulic.seated"] > 0.5))[0][0]
     dwell = t > t[landed] + 1e-3
-    assert np.ptp(V[dwell]) < 2.0                       # measured 0.00 V (50 V before)
+    assert np.ptp(V[dwell]) < 2.0
 
 
 def test_jacobi_dwell_settles(fmu_dir):
     res, m = _run(fmu_dir, "jacobi")
     t, V = res.time, res["controller.V_in"]
     landed = np.where((t > 5e-3) & (res["hydraulic.seated"] > 0.5))[0][0]
-    assert np.ptp(V[t > t[landed] + 1e-3]) < 2.0        # measured 0.36 V
+    assert np.ptp(V[t > t[landed] + 1e-3]) < 2.0
 
 
 def test_power_on_start_stays_available(fmu_dir):
@@ -185,7 +185,7 @@ def test_five_fmus_share_an_interpreter_without_the_project(fmu_dir, tmp_path):
 @pytest.mark.parametrize("scheme, order", [("gauss-seidel", None), ("gauss-seidel", SOURCE_FIRST), ("jacobi", None)],
                          ids=["gs", "gs-source-first", "jacobi"])
 def test_pid_pid_alternative_runs_in_the_same_hosts(fmu_dir, scheme, order):
-    """Reported, not barred (measured at 8000 rpm: 0.89 %, 0.79 %, 1.41 % / 0.26 m/s)."""
+    """Reported, not barred (its figures: the PID-PID rows of ``camless-fmu report hosts``)."""
     s = default_system(fmu_dir, controller="PIDCascadeController")
     m = metrics(simulate_system(s, scheme=scheme, order=order, record=RECORD))
     assert m["landed"] and m["max_position_error_rel"] < 0.02 and m["seating_velocity"] < 0.3
