@@ -133,3 +133,11 @@ def test_a_report_writes_the_sentences_that_quote_it(tmp_path):
     assert "0.41 %" not in text and _quoted()["camless-fmu report hosts: schedules"] in text
     assert text.startswith("Measured:\n") and text.endswith("\nmore\n")
     assert splice_quotes("hosts", out, [doc]) == []                  # current: nothing written
+
+
+def test_ci_runs_the_readmes_test_command_in_a_virtual_environment_inside_the_checkout():
+    readme, ci = (ROOT / "README.md").read_text(), (ROOT / ".ci" / "run").read_text()
+    command = 'python3 -m pip install -e ".[test]" && python3 -m pytest\n'
+    assert command in readme
+    assert 'python3 -m pip install --quiet -e ".[test]"\n' in ci and "\npython3 -m pytest\n" in ci
+    assert "python3 -m venv .venv" in ci and ". .venv/bin/activate" in ci
