@@ -22,7 +22,7 @@ from xml.etree.ElementTree import Element, SubElement
 from camless_fmu import __version__
 from camless_fmu.fmi.spec import UNIT_EXPONENTS, UNIT_FACTOR, FmuSpec
 
-__all__ = ["model_description", "model_guid", "common_sections", "unit_definitions", "fmt"]
+__all__ = ["model_description", "model_guid", "root_attributes", "common_sections", "unit_definitions", "fmt"]
 
 
 def fmt(x) -> str:
@@ -67,18 +67,24 @@ def common_sections(root: Element, spec: FmuSpec, log_categories: dict, units) -
                                                 stepSize=fmt(spec.step_size)))
 
 
+def root_attributes(spec: FmuSpec, fmi: int, author: str, license: str, tool: str) -> dict:
+    """The attributes of ``fmiModelDescription`` that both FMI versions carry: the model and the
+    build (``version``, ``generationTool``, the GUID or instantiation token of :func:`model_guid`)."""
+    return {"fmiVersion": f"{fmi}.0", "modelName": spec.model_name,
+            ("guid" if fmi == 2 else "instantiationToken"): model_guid(spec, fmi),
+            "description": spec.description, "author": author, "version": __version__, "license": license,
+            "generationTool": f"camless-fmu {__version__} on {tool}",
+            "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "variableNamingConvention": "structured"}
+
+
 def model_description(spec: FmuSpec, log_categories: dict, author: str = "camless-fmu",
                       license: str = "MIT") -> Element:
     """The FMI 2.0 ``modelDescription.xml`` of ``spec`` as an element tree."""
     variables = spec.variables()
     out_vrs = [i for i, v in enumerate(variables) if v["causality"] == "output"]
-    t = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-    root = Element("fmiModelDescription", dict(
-        fmiVersion="2.0", modelName=spec.model_name, guid=model_guid(spec),
-        description=spec.description, author=author, version=__version__,
-        license=license, generationTool=f"camless-fmu {__version__} on pythonfmu",
-        generationDateAndTime=t, variableNamingConvention="structured",
-        numberOfEventIndicators="0"))
+    root = Element("fmiModelDescription", dict(root_attributes(spec, 2, author, license, "pythonfmu"),
+                                               numberOfEventIndicators="0"))
     SubElement(root, "CoSimulation", dict(
         modelIdentifier=spec.model_name, needsExecutionTool="true",
         canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",

@@ -9,11 +9,9 @@ by value reference.
 
 from __future__ import annotations
 
-import datetime
 from xml.etree.ElementTree import Element, SubElement
 
-from camless_fmu import __version__
-from camless_fmu.fmi.model_description import common_sections, fmt, model_guid
+from camless_fmu.fmi.model_description import common_sections, fmt, root_attributes
 from camless_fmu.fmi.spec import FmuSpec
 
 __all__ = ["model_description3", "time_value_reference"]
@@ -30,12 +28,7 @@ def model_description3(spec: FmuSpec, log_categories: dict, author: str = "camle
     """The FMI 3.0 ``modelDescription.xml`` of ``spec`` as an element tree."""
     variables = spec.variables()
     out_vrs = [i for i, v in enumerate(variables) if v["causality"] == "output"]
-    t = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-    root = Element("fmiModelDescription", dict(
-        fmiVersion="3.0", modelName=spec.model_name, instantiationToken=model_guid(spec, fmi=3),
-        description=spec.description, author=author, version=__version__, license=license,
-        generationTool=f"camless-fmu {__version__} on pythonfmu3", generationDateAndTime=t,
-        variableNamingConvention="structured"))
+    root = Element("fmiModelDescription", root_attributes(spec, 3, author, license, "pythonfmu3"))
     SubElement(root, "CoSimulation", dict(
         modelIdentifier=spec.model_name, needsExecutionTool="true",
         canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
