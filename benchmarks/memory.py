@@ -33,6 +33,9 @@ def main():
     a = ap.parse_args()
     if a.child:
         return child(a.child, a.fmus)
+    from camless_fmu.fmi.build import ensure_fmus
+
+    ensure_fmus(a.fmus)      # FMUs of another build refuse to step in this process
     rows = []
     for n in map(int, a.cycles.split(",")):
         p = subprocess.run([sys.executable, __file__, "--child", str(n), "--fmus", a.fmus], capture_output=True, text=True)
