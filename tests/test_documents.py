@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from camless_fmu.analysis.docgen import between_markers
-from camless_fmu.analysis.reports import QUOTES
+from camless_fmu.analysis.quotes import QUOTES
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
@@ -120,7 +120,7 @@ def test_the_check_finds_a_figure_no_run_recorded(tmp_path):
 def test_a_report_writes_the_sentences_that_quote_it(tmp_path):
     """``camless-fmu report hosts`` rewrites every sentence between its quote markers from the
     JSON it has just recorded (here the recorded one, copied)."""
-    from camless_fmu.analysis.reports import splice_quotes
+    from camless_fmu.analysis.quotes import splice_quotes
 
     out = tmp_path / "results"
     out.mkdir()

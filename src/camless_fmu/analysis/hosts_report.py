@@ -16,7 +16,7 @@ from camless_fmu.studies.metrics import cycle_metrics
 from camless_fmu.studies.runner import run_scenario
 from camless_fmu.studies.scenario import SCENARIO_DIR, load_scenario
 
-__all__ = ["report_hosts", "HOST_ROWS", "quotes"]
+__all__ = ["report_hosts", "HOST_ROWS"]
 
 #: (label, scenario, engine)
 HOST_ROWS = [
@@ -28,25 +28,6 @@ HOST_ROWS = [
     ("PID-PID cascade, this master, Gauss-Seidel", "pid-8000rpm", "master"),
     ("PID-PID cascade, this master, Jacobi", "pid-8000rpm", "master:jacobi"),
 ]
-
-
-#: the hosts a sentence of the documents quotes, by the short name it gives them
-_QUOTED = [("Gauss-Seidel controller first", "this master, Gauss-Seidel, controller first"),
-           ("lift profile first", "this master, Gauss-Seidel, lift profile first (a generic host's order)"),
-           ("Jacobi", "this master, Jacobi"), ("OSP libcosim", "OSP libcosim (fixed step, Jacobi)"),
-           ("Renault's FMU Container", "Renault's FMU Container, parallel mode (a compiled C host)")]
-
-
-def quotes(data: dict) -> dict:
-    """The sentences of the documents that quote this report, from its ``hosts.json``: each goes
-    between ``<!-- begin: camless-fmu report hosts: NAME -->`` and the matching end marker."""
-    parts = []
-    for rpm in ("8000.0", "7000.0"):
-        rows = [(short, data[label][rpm]) for short, label in _QUOTED]
-        errors = ", ".join(f"{short} {100 * m['max_position_error_rel']:.2f} %" for short, m in rows)
-        landing = ", ".join(f"{m['seating_velocity']:.3f}" if m.get("landed") else "not landed" for _, m in rows)
-        parts.append(f"{float(rpm):.0f} rpm: {errors} of the lift, landing at {landing} m/s")
-    return {"schedules": "; ".join(parts) + " (`camless-fmu report hosts`)."}
 
 
 def _cell(m: dict) -> str:

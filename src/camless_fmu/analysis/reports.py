@@ -37,10 +37,11 @@ from camless_fmu.cosim.system import default_system  # noqa: E402
 
 from camless_fmu.analysis import REPORT_NAMES  # noqa: E402
 from camless_fmu.analysis.docgen import between_markers  # noqa: E402
-from camless_fmu.analysis.hosts_report import quotes as host_quotes, report_hosts  # noqa: E402
+from camless_fmu.analysis.hosts_report import report_hosts  # noqa: E402
+from camless_fmu.analysis.quotes import splice_quotes  # noqa: E402
 from camless_fmu.analysis.robustness import report_robustness  # noqa: E402
 
-__all__ = ["REPORTS", "QUOTES", "run_report", "splice_quotes"]
+__all__ = ["REPORTS", "run_report"]
 
 LIFT = 8e-3
 
@@ -358,20 +359,6 @@ def report_faults(out: Path, fmu_dir) -> str:
                  "bounded", "survived"], rows))
 
 
-def controllers_quotes(data: dict) -> dict:
-    """The sentences of the documents that quote the controllers report, from its
-    ``controllers.json`` (between ``<!-- begin: camless-fmu report controllers: NAME -->`` and
-    the matching end marker)."""
-    rows = [data[f"{rpm} cascade, Backward Euler"] for rpm in (8000, 7000)]
-    return {"events": (f"The cascade at 8000 and 7000 rpm: {100 * rows[0]['max_position_error_rel']:.2f} % and "
-                       f"{100 * rows[1]['max_position_error_rel']:.2f} % of the lift, landing at "
-                       f"{landing_text(rows[0])} and {landing_text(rows[1])} m/s (`camless-fmu report controllers`).")}
-
-
-#: report -> (the JSON it records, the sentences quoting it: ``quotes(data) -> {name: text}``)
-QUOTES = {"controllers": ("controllers.json", controllers_quotes), "hosts": ("hosts.json", host_quotes)}
-
-
 REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
            "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops,
            "robustness": report_robustness, "hosts": report_hosts}
@@ -394,26 +381,6 @@ def splice(doc: Path, name: str, text: str, out: Path | None = None) -> bool:
         return False
     doc.write_text(body)
     return True
-
-
-def splice_quotes(name: str, out, docs) -> list:
-    """Put the sentences quoting report ``name`` (:data:`QUOTES`), made from the JSON it recorded
-    in ``out``, between their markers in ``docs``; returns the documents written."""
-    if name not in QUOTES:
-        return []
-    file, make = QUOTES[name]
-    texts = make(json.loads((Path(out) / file).read_text()))
-    written = []
-    for doc in docs:
-        if not doc.exists():
-            continue
-        body = original = doc.read_text()
-        for part, text in texts.items():
-            body = between_markers(body, f"camless-fmu report {name}: {part}", text) or body
-        if body != original:
-            doc.write_text(body)
-            written.append(str(doc))
-    return written
 
 
 def run_report(name: str, out="docs/results", fmu_dir="fmus", docs=None) -> Path:
