@@ -119,6 +119,7 @@ LAWS = {"controller__gas_feedforward": True, "controller__disturbance_observer":
         "controller__liftoff_lift": 0.0}   # the paper's laws alone (analysis.reports.MODEL_BASED)
 
 
+@pytest.mark.slow
 def test_found_in_closed_loop_inner_loop(fmu_dir):
     be = {eta: run(fmu_dir, controller__eta_inner=eta, **LAWS)["max_position_error"] for eta in (3.16e4, 1e5, 1e6)}
     fe = {eta: run(fmu_dir, controller__method=1, controller__eta_inner=eta, **LAWS)["max_position_error"]
@@ -129,6 +130,7 @@ def test_found_in_closed_loop_inner_loop(fmu_dir):
     assert fe[1e6] > 5 * fe[1e5]
 
 
+@pytest.mark.slow
 def test_found_in_closed_loop_outer_loop(fmu_dir):
     # The outer loop is not protected by Backward Euler: its Euler model of the hydraulic
     # dynamics over one sample does not hold, and a large eta makes the error grow.

@@ -32,6 +32,7 @@ def test_cosimulation_reproduces_the_monolithic_loop(fmu_dir):
     np.testing.assert_allclose(r["lift.x_v_ref"], mono["x_v_ref"], rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir):
     """The paper's laws (no switching on measurements) show the order; the default controller's
     coupling error at 20 us stays small (docs/results.md, coupling report)."""
@@ -103,6 +104,7 @@ def test_ssp_round_trip_and_fmpy_simulate_ssp(fmu_dir, tmp_path, drive):
             assert x.max() > 0.9 * LIFT and x[-1] == 0.0
 
 
+@pytest.mark.slow
 def test_parameters_travel_through_the_ssp(fmu_dir, tmp_path):
     system = default_system(fmu_dir)
     system.component("lift").parameters.update(rpm=7000.0, lift=6e-3)

@@ -53,6 +53,7 @@ def test_every_parameter_at_negative_zero_nan_and_infinite(fmu, runner, name):
     assert refused >= len(params) * 2            # NaN and inf at least
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in SPECS if SPECS[n].inputs])
 def test_every_input_nan_and_infinite(fmu, runner, name):
     for p in SPECS[name].inputs:

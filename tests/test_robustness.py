@@ -43,6 +43,7 @@ def test_one_plant_change_at_a_time_tracks_and_lands(fmu_dir, name, changes):
     assert m["landed"] and m["max_position_error_rel"] <= limit_e and m["seating_velocity"] <= limit_v, m
 
 
+@pytest.mark.slow
 def test_the_controller_does_not_need_the_gas_model(fmu_dir):
     """Off by default, the modelled gas force changes nothing: its model's gas parameters at
     zero or doubled give the same trajectory to the bit."""
