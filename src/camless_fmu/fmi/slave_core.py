@@ -284,15 +284,9 @@ class SpecSlaveCore:
         return True
 
     def _accept_step(self, core, current_time, step_size) -> bool:
-        """A new communication step size: positive, finite and one the core takes."""
+        """A new communication step size: positive and finite (every core takes any step)."""
         if not (step_size > 0.0 and isfinite(step_size)):
             return self._error(f"communication step {step_size!r} s must be positive and finite")
-        check = type(self).spec.check_step
-        if check is not None:
-            try:
-                check(core, step_size)
-            except Exception as e:  # noqa: BLE001 - reported through the FMI logger
-                return self._error(f"step at t={current_time:g} s failed: {type(e).__name__}: {e}")
         self._h_ok = step_size
         return True
 

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Callable, Sequence
 
-__all__ = ["Port", "FmuSpec", "UNIT_EXPONENTS", "UNIT_FACTOR", "StampedCore", "plant_step", "plant_read", "plant_initialize"]
+__all__ = ["Port", "FmuSpec", "UNIT_EXPONENTS", "UNIT_FACTOR", "plant_step", "plant_initialize"]
 
 
 #: SI base-unit exponents (kg, m, s, A) of every unit used, for ``UnitDefinitions``.
@@ -59,8 +59,6 @@ class FmuSpec:
     read: Callable                   # read(core) -> outputs list
     stop_time: float = 0.015         # one engine cycle at 8000 rpm
     step_size: float = 20e-6
-    check_step: Callable | None = None   # check_step(core, h) raises ValueError if the core refuses
-                                         # the step size h (called when h changes)
 
     def variables(self):
         """(name, causality, kind, unit, start, min, max, description, record-prefix, field)."""
@@ -81,49 +79,15 @@ class FmuSpec:
         return out
 
 
-
-
-class StampedCore:
-    """A plant core and the time stamp of the data it consumed last (an interface concern).
-
-    The stamp is the controller sample time that the core's outputs reflect: the stamp input
-    held over the last step, passed on with the outputs (see :mod:`camless_fmu.physics.timing`).
-    Attributes not found here are the core's.
-    """
-
-    def __init__(self, core, stamp: float = 0.0):
-        self.core = core
-        self.stamp = stamp
-
-    def __getattr__(self, name):
-        return getattr(self.core, name)
-
-    def get_state(self):
-        return dict(core=self.core.get_state(), stamp=self.stamp)
-
-    def set_state(self, s):
-        self.core.set_state(s["core"])
-        self.stamp = float(s["stamp"])
-
-
 def plant_step(read):
-    """The step of a stamped plant core with two held inputs and the stamp as the third:
-    ``core.step(u0, u1, h)``, then its outputs (``read(core, stamp)``, the stamp last)."""
+    """The step of a plant core with two held inputs: ``core.step(u0, u1, h)``, then its
+    outputs ``read(core)``."""
     def step(c, u, t, h):
-        u0, u1, stamp = u
-        core = c.core
-        core.step(u0, u1, h)
-        c.stamp = stamp
-        return read(core, stamp)
+        c.step(u[0], u[1], h)
+        return read(c)
     return step
 
 
-def plant_read(read):
-    """``read(stamped)`` of a plant whose outputs are ``read(core, stamp)``."""
-    return lambda c: read(c.core, c.stamp)
-
-
 def plant_initialize(c, u, t0):
-    """Initialize a stamped plant core from its two inputs; the stamp passes through."""
-    c.core.reset(u[0], u[1])
-    c.stamp = u[2]
+    """Initialize a plant core at rest from its two inputs."""
+    c.reset(u[0], u[1])

@@ -7,11 +7,11 @@ from camless_fmu.physics.timing cimport LoopTiming
 
 cdef class LawGains:
     cdef public double a_m, b_m, c_m, d_m, lam2, lam_2, kappa_o, eta_o, eta_i, eta_h, kappa_i, gb_i
-    cdef public double neg_c_n, neg_W, half_hold, hold_rate, Q_hold, two_band, W_half, A_e
+    cdef public double neg_c_n, neg_W, half_hold, neg_hold, hold_rate, Q_hold, two_band, W_half, A_e
 
 cdef class Additions:
     cdef public bint position_surface, inner_integral, branch_from_play, disturbance_observer, charge
-    cdef public bint load_capture, hold, set_down, delay_compensation, gas_feedforward, pressure_observer
+    cdef public bint load_capture, load_model, hold, set_down, delay_compensation, gas_feedforward, pressure_observer
 
 cdef class SampleData:
     cdef public bint rest
@@ -30,7 +30,7 @@ cdef class CascadeController(Sampled):
 
     @cython.locals(s=SampleData, F_gas=double, Q=double, Q_ff=double, s_o=double)
     cpdef double sample(self, double x_v_ref, double v_v_ref, double a_v_ref, double x_v, double v_v,
-                        double x_p, double v_p, double t_ref=*, double t_x_sk=*, double t_x_v=*, t=*)
+                        double x_p, double v_p)
 
     cpdef _phase(self, SampleData s)
 
@@ -44,7 +44,8 @@ cdef class CascadeController(Sampled):
                    dp=double, p_new=double, xp0=double, vv0=double, F0=double, seated=bint)
     cpdef _update_pressure(self, double x_p, double v_v, double x_v, double F_gas)
 
-    @cython.locals(m=ModelView, p=ControllerParamsView, tm=LoopTiming, hist=list, n_v=int, lag=int, Q_m=double)
+    @cython.locals(m=ModelView, p=ControllerParamsView, tm=LoopTiming, hist=list, n_v=double, lag=double, i=int,
+                   f=double, x_seen=double, Q_m=double)
     cpdef _observe_disturbance(self, double v_v, bint on_seat, double F_gas)
 
     @cython.locals(m=ModelView, ob=FlowDisturbanceObserver, F=double)

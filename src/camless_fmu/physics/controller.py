@@ -58,7 +58,7 @@ from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
 from camless_fmu.physics.params.views import ControllerParamsView
 from camless_fmu.physics.sampling import Sampled
-from camless_fmu.physics.timing import NO_STAMP, LoopTiming
+from camless_fmu.physics.timing import LoopTiming
 
 __all__ = ["CascadeController", "Sampled", "LawGains", "Additions", "SampleData",
            "HoldPhase", "ChargePhase", "EventPhase", "SetDownPhase"]
@@ -83,6 +83,7 @@ class LawGains:
         self.gb_i = m.K_x * m.b_hyst / m.a_n                          # G B of the inner law
         self.neg_c_n, self.neg_W = -m.c_n, -m.W
         self.half_hold = 0.5 * p.hold_opening
+        self.neg_hold = -p.hold_opening
         self.hold_rate = p.hold_integral * p.Ts
         self.Q_hold = -m.K_q * p.hold_opening
         self.two_band = 2.0 * p.seat_band
@@ -101,6 +102,7 @@ class Additions:
         self.disturbance_observer = on and p.disturbance_observer
         self.charge = on and p.liftoff_lift > 0.0
         self.load_capture = on and p.load_capture
+        self.load_model = on and p.load_capture and p.load_model
         self.hold = on and p.hold
         self.set_down = on and p.set_down
         self.delay_compensation = on and p.delay_compensation
@@ -165,7 +167,7 @@ class CascadeController(Sampled):
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
               "v_hat", "y_play", "holding", "e_int", "e_hold", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
-              "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev")
+              "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev", "timing_state", "_gas_ff", "_gas_peak")
 
     @property
     def dob_state(self):
@@ -180,25 +182,23 @@ class CascadeController(Sampled):
         return eta / (1.0 + eta * self.Ts) if self.p.method == 0 else eta
 
     # -- one sample ----------------------------------------------------------------------------
-    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
-               t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
         """One sample: measurements and reference at t_k in, drive voltage V_in(k) out.
 
-        ``t`` is the sample time and ``t_ref``, ``t_x_sk``, ``t_x_v`` the stamps of the reference
-        and the measurements (:mod:`camless_fmu.physics.timing`); without ``t`` the data are taken
-        as those of the nominal schedule.
+        The loop delay of the host's schedule is found from the measured piezo state and the
+        voltages applied (:mod:`camless_fmu.physics.timing`).
         """
         s = self.s
         F_gas = self._estimate(x_v_ref, v_v_ref, x_v, v_v, x_p)
-        if self.on.delay_compensation and t is not None:
-            self.timing.update(t, t_ref, t_x_sk, t_x_v)
+        if self.on.delay_compensation:
+            self.timing.update(x_p, v_p, self.y_hist)
         if self.on.disturbance_observer:
             self._observe_disturbance(v_v, x_v <= self._p.seat_band and abs(v_v) < 1e-4, F_gas)
         self.pred_d = self.d_hat if self.on.disturbance_observer else 0.0
         s.x_ref_host, s.F_gas, s.dF_gas = x_v_ref, F_gas, -F_gas * v_v / self._m.x_gas
         (s.rest, s.x_meas, s.j_ref, s.x_ref, s.v_ref, s.a_ref, s.x_v, s.v_v, s.a_v, s.x_p,
-         s.v_p) = self._timed_inputs(t if self.on.delay_compensation else None, t_ref, t_x_sk, t_x_v,
-                                     x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, self._a_hat, F_gas)
+         s.v_p) = self._timed_inputs(self.on.delay_compensation, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
+                                     self._a_hat, F_gas)
         phase = self._phase(s)
         Q, Q_ff, s_o = phase.flow(self, s)
         self.phase, self.s_outer, self.Q_th_ref = phase, s_o, Q
@@ -282,9 +282,14 @@ class CascadeController(Sampled):
         its end; its poles slow as (1 + n_v)^-dob_lag_exponent with the valve's extra lag."""
         m, p, tm, hist = self._m, self._p, self.timing, self.xp_hist
         n_v = tm.n_v
-        lag = n_v - tm.n_p
-        lag = 0 if lag < 0 else (len(hist) - 1 if lag > len(hist) - 1 else lag)
-        Q_m = m.K_q * (m.W * hist[lag] - m.x_sk_null)
+        lag = n_v - tm.n_p                  # 0, 1/2 or 1 sample (timing): between two positions
+        i = int(lag)
+        f = lag - i
+        if i + 1 >= len(hist):
+            x_seen = hist[-1]
+        else:
+            x_seen = hist[i] if f == 0.0 else hist[i] + f * (hist[i + 1] - hist[i])
+        Q_m = m.K_q * (m.W * x_seen - m.x_sk_null)
         if n_v != self._dob_nv:
             # a host that shows the valve n_v samples late leaves the loop less phase: slower poles
             self.dob.set_omega(p.omega_dob * (1 + n_v) ** -p.dob_lag_exponent)
@@ -307,6 +312,11 @@ class CascadeController(Sampled):
             return 0.0
         ob = self.dob
         F = max(m.A_AK * ob.p, 0.0)
+        if self.on.load_model:
+            # this cycle's load, with the gas model's decay (Sampled.gas_model)
+            self._gas_peak = F
+            self._gas_ff = True
+            return F
         ob.p -= F / m.A_AK
         ob.v, ob.r = v_v, 0.0
         ob.d = min(max(ob.d - F / (m.A_AK * m.V_H), -ob.d_max), ob.d_max)
@@ -427,16 +437,19 @@ class CascadeController(Sampled):
         """The inner integral (docs/model.md 5.3, 5.10): in flight at the rate of the surface;
         while holding the seated valve a separate integral runs only while the servo has
         drifted more than half the hold opening towards opening (a stroke-gain error that would
-        open the held servo and lift the valve), at ``hold_integral`` of the rate in flight; it
-        stands still otherwise (through the hysteresis play it would hunt) and is dropped when
-        the hold ends (the error it corrects is that of the hold). Frozen at a voltage limit."""
+        open the held servo and lift the valve) or more than the hold opening towards closing
+        (a hold that deep leaves the next lift-off a deeper chamber to charge), at
+        ``hold_integral`` of the rate in flight. Between the two it stands still: the drive
+        holds the rising branch, so a correction towards closing crosses the hysteresis play,
+        and an integral that reversed within the band would hunt through it. Dropped when the
+        hold ends (the error it corrects is that of the hold). Frozen at a voltage limit."""
         if self.saturated:
             return
         g = self.g
         if not self.holding:
             self.e_int += self.Ts * e
             self.e_hold = 0.0
-        elif g.neg_W * e > g.half_hold:
+        elif g.neg_W * e > g.half_hold or g.neg_W * e < g.neg_hold:
             self.e_hold += g.hold_rate * e
 
 
@@ -462,6 +475,7 @@ class HoldPhase:
         c.ex_int = 0.0
         c.holding = True
         c.charging = True
+        c._gas_ff, c._gas_peak = c.on.gas_feedforward, -1.0    # the next load is found anew
         return c.g.Q_hold, c.g.Q_hold, 0.0
 
 

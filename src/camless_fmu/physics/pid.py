@@ -6,7 +6,6 @@ from camless_fmu.physics.controller import CascadeController
 from camless_fmu.physics.sampling import Sampled
 from camless_fmu.physics.params import ControllerModel, PIDParams
 from camless_fmu.physics.params.views import PIDParamsView
-from camless_fmu.physics.timing import NO_STAMP
 
 __all__ = ["PIDCascadeController"]
 
@@ -32,7 +31,7 @@ class PIDCascadeController(Sampled):
 
     _STATE = ("k", "V_in", "q", "i_outer", "i_inner", "x_p_ref_prev", "gas_armed", "Q_th_ref",
               "x_sk_ref", "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "y_play",
-              "holding", "a_ref_prev", "v_prev", "y_hist", "_dir_prev")
+              "holding", "a_ref_prev", "v_prev", "y_hist", "_dir_prev", "timing_state")
 
     def reset(self):
         self._reset_common()
@@ -42,18 +41,17 @@ class PIDCascadeController(Sampled):
         self._start()
         self.holding = False
 
-    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
-               t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
-        """One sample (the same inputs and time stamps as :meth:`CascadeController.sample`)."""
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
+        """One sample (the same inputs as :meth:`CascadeController.sample`)."""
         m, p, Ts = self.m, self.p, self.Ts
         F_gas = self.gas_model(x_v, v_v_ref)
         self.F_gas_model = F_gas
         a_hat = 0.0 if self.v_prev is None or x_v <= p.seat_band else (v_v - self.v_prev) / Ts
         self.v_prev = v_v
-        if t is not None:
-            self.timing.update(t, t_ref, t_x_sk, t_x_v)
+        if p.delay_compensation:
+            self.timing.update(x_p, v_p, self.y_hist)
         rest, x_meas, _, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p = self._timed_inputs(
-            t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
+            p.delay_compensation, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas)
         e_x, e_v = x_v_ref - x_v, v_v_ref - v_v
         if not self.saturated:
             self.i_outer += Ts * e_x

@@ -13,7 +13,7 @@ cdef class Sampled:
     cdef public OuterPredictor outer_predictor
     cdef public list y_hist
     cdef public double Ts, V_in, _Vh, _deadband, _half_band, Q_th_ref, x_sk_ref, x_p_ref, s_outer, s_inner
-    cdef public double F_gas_model, pred_d, p_hat
+    cdef public double F_gas_model, pred_d, p_hat, _x_rest, _gas_peak
     cdef public long k
     cdef public int q
     cdef public bint gas_armed, saturated, holding, _gas_ff, _branch_play
@@ -26,16 +26,14 @@ cdef class Sampled:
     cpdef double _gas_force(self, double x)
 
     @cython.locals(j_ref=double, rest=bint)
-    cpdef tuple _timed_inputs(self, t, double t_ref, double t_x_sk, double t_x_v, double x_v_ref, double v_v_ref,
-                              double a_v_ref, double x_v, double v_v, double x_p, double v_p, double a_hat,
-                              double F_gas)
+    cpdef tuple _timed_inputs(self, bint retime, double x_v_ref, double v_v_ref, double a_v_ref, double x_v,
+                              double v_v, double x_p, double v_p, double a_hat, double F_gas)
 
     cpdef bint at_rest(self, double x_ref, double v_ref)
 
-    @cython.locals(tm=LoopTiming, tau=double, W=double)
-    cpdef tuple _retime(self, t, double t_ref, double t_x_sk, double t_x_v, double x_ref, double v_ref,
-                        double a_ref, double j_ref, double x_v, double v_v, double a_v, bint rest,
-                        double x_p, double v_p, double F_gas)
+    @cython.locals(tm=LoopTiming, W=double, path=list, x_sk=list)
+    cpdef tuple _retime(self, double x_ref, double v_ref, double a_ref, double j_ref, double x_v, double v_v,
+                        double a_v, bint rest, double x_p, double v_p, double F_gas)
 
     cpdef double _compensate(self, double u)
 
@@ -49,7 +47,5 @@ cdef class Sampled:
     cpdef double _track_play(self, double V)
 
     cpdef double sample(self, double x_v_ref, double v_v_ref, double a_v_ref, double x_v, double v_v,
-                        double x_p, double v_p, double t_ref=*, double t_x_sk=*, double t_x_v=*, t=*)
+                        double x_p, double v_p)
 
-    @cython.locals(n=double)
-    cpdef bint on_grid(self, double t)

@@ -7,11 +7,10 @@ for the time stamps.
 
 from __future__ import annotations
 
-import math
 
 from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.params.views import ModelView, StageView
-from camless_fmu.physics.timing import NO_STAMP, InnerPredictor, LoopTiming, OuterPredictor, advance_reference
+from camless_fmu.physics.timing import InnerPredictor, LoopTiming, OuterPredictor, advance_reference
 
 __all__ = ["Sampled"]
 
@@ -19,8 +18,6 @@ __all__ = ["Sampled"]
 class Sampled:
     """Sampling-grid bookkeeping shared by both controllers."""
 
-    #: inputs after the seven of the laws: the time stamps of the reference and the measurements
-    STAMPS = ("t_ref", "t_x_sk", "t_x_v")
     #: the view of the law's parameter record (:mod:`camless_fmu.physics.params.views`)
     PARAMS_VIEW = StageView
 
@@ -34,10 +31,14 @@ class Sampled:
         self.Ts = Ts
         self.k = 0            # samples taken
         self.V_in = 0.0
-        self.timing = LoopTiming(Ts)
-        m = self.m
+        m, p = self.m, self.p
         self.predictor = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, Ts)
+        self.timing = LoopTiming(Ts, self.predictor, p.reference_lead, p.delay_compensation and not self._paper())
         self.outer_predictor = OuterPredictor(m, Ts)
+
+    def _paper(self) -> bool:
+        """The paper's law as printed (every addition off): a parameter of the Lyapunov cascade."""
+        return bool(getattr(self.p, "paper_law", False))
 
     def _stage_constants(self):
         """What the output stage needs of the parameters, computed once (the same arithmetic
@@ -47,8 +48,10 @@ class Sampled:
         self._deadband = p.branch_deadband * self._Vh
         self._half_band = 0.5 * p.seat_band
         self._gas_ff = p.gas_feedforward
+        self._gas_peak = -1.0           # the peak of the modelled gas force (< 0: the model's own)
         self._branch_play = p.branch_from_play
         self._dir_prev = None
+        self._x_rest = (m.x_sk_null - p.hold_opening) / m.W   # the piezo position held at rest
 
     def _reset_common(self):
         """The state both laws start from (before :meth:`_start` puts it at the hold)."""
@@ -66,6 +69,14 @@ class Sampled:
         self.holding = False
         self.a_ref_prev = None
         self.v_prev = None
+
+    @property
+    def timing_state(self):
+        return self.timing.get_state()
+
+    @timing_state.setter
+    def timing_state(self, s):
+        self.timing.set_state(s)
 
     def get_state(self) -> dict:
         """A snapshot: the histories are copied, so the state saved does not move on with the
@@ -88,13 +99,13 @@ class Sampled:
         # near the seat would otherwise re-arm 600 N of feed-forward that holds the valve open
         if not (self.gas_armed and self._gas_ff) or v_ref <= 0.0:
             return 0.0
-        return gas_force(m.F_gas_peak, m.x_gas, x_v)
+        return gas_force(m.F_gas_peak if self._gas_peak < 0.0 else self._gas_peak, m.x_gas, x_v)
 
     def _gas_force(self, x: float) -> float:
         m = self._m
         if not (self.gas_armed and self._gas_ff):
             return 0.0
-        return gas_force(m.F_gas_peak, m.x_gas, x)
+        return gas_force(m.F_gas_peak if self._gas_peak < 0.0 else self._gas_peak, m.x_gas, x)
 
     def hold_voltage(self) -> float:
         """Drive voltage that holds the seated valve: the servo at x_null - hold_opening.
@@ -124,51 +135,48 @@ class Sampled:
         self.x_sk_ref = self.x_p_ref * self.m.W
         self.Q_th_ref = -self.m.K_q * p.hold_opening
 
-    def _timed_inputs(self, t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
-                      a_hat, F_gas):
+    def _timed_inputs(self, retime, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, a_hat, F_gas):
         """The sample's data at the instants the command acts, and what decides the modes.
 
         Returns (rest, x_meas, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p):
         ``rest`` and the measured ``x_meas`` decide dwell and landing, ``j_ref`` is the
-        differenced reference jerk, the rest are re-timed (:meth:`_retime`).
+        differenced reference jerk, the rest are re-timed over the loop delay when ``retime``
+        (:meth:`_retime`).
         """
         j_ref = 0.0 if self.a_ref_prev is None else (a_v_ref - self.a_ref_prev) / self.Ts
         self.a_ref_prev = a_v_ref
         rest = self.at_rest(x_v_ref, v_v_ref)
-        if t is None:
+        if not retime:
             return rest, x_v, j_ref, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, a_hat, x_p, v_p
-        return (rest, x_v, j_ref) + self._retime(t, t_ref, t_x_sk, t_x_v, x_v_ref, v_v_ref, a_v_ref, j_ref,
-                                                  x_v, v_v, a_hat, rest, x_p, v_p, F_gas)
+        return (rest, x_v, j_ref) + self._retime(x_v_ref, v_v_ref, a_v_ref, j_ref, x_v, v_v, a_hat, rest,
+                                                  x_p, v_p, F_gas)
 
     def at_rest(self, x_ref: float, v_ref: float) -> bool:
         """The reference rests on the seat: within half the seat band and slower than 1 mm/s
         (a profile from another tool need not return exactly 0 in the dwell)."""
         return x_ref <= self._half_band and abs(v_ref) < 1e-3
 
-    def _retime(self, t, t_ref, t_x_sk, t_x_v, x_ref, v_ref, a_ref, j_ref, x_v, v_v, a_v, rest,
-                x_p, v_p, F_gas):
+    def _retime(self, x_ref, v_ref, a_ref, j_ref, x_v, v_v, a_v, rest, x_p, v_p, F_gas):
         """Reference, valve and piezo states at the instants the new command acts (``timing``,
-        updated by the caller for this sample).
+        updated by the caller for this sample): the piezo over the ``n_p`` committed voltages
+        (:meth:`LoopTiming.piezo_path`), the valve over ``n_v`` samples driven by the servo
+        positions it will see (measured, then predicted), the reference ``n_v`` samples on,
+        less its lead.
 
         Returns (x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p).
         """
-        if t is None:
-            return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
         tm = self.timing
-        if tm.n_p == 0 and tm.n_v == 0 and tm.lead_ref == 0.0:
-            # the nominal schedule: nothing to bridge
+        if tm.n_p == 0 and tm.n_v == 0.0 and tm.lead_ref == 0.0:
+            # the ideal sampled loop: nothing to bridge
             return (x_ref if rest or x_ref >= 0.0 else 0.0), v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
-        tau = tm.n_v * self.Ts
         if not rest:
-            x_ref, v_ref, a_ref = advance_reference(x_ref, v_ref, a_ref, j_ref, tau - tm.lead_ref)
+            x_ref, v_ref, a_ref = advance_reference(x_ref, v_ref, a_ref, j_ref, tm.n_v * self.Ts - tm.lead_ref)
             x_ref = max(x_ref, 0.0)
-        path = self.predictor.predict(x_p, v_p, self.y_hist, tm.n_p)
-        if tm.n_v:
-            # the servo positions the valve sees until the command acts: measured, then predicted
+        path = tm.piezo_path(x_p, v_p)
+        if tm.n_v > 0.0:
             W = self._m.W
             x_sk = [W * x_p] + [W * xp for xp, _ in path]
-            x_sk += [x_sk[-1]] * (tm.n_v - len(x_sk))
-            x_v, v_v, a_v = self.outer_predictor.predict(x_v, v_v, a_v, F_gas, x_sk[:tm.n_v], self.pred_d)
+            x_v, v_v, a_v = self.outer_predictor.predict(x_v, v_v, a_v, F_gas, x_sk, self.pred_d, tm.n_v)
         if path:
             x_p, v_p = path[-1]
         return x_ref, v_ref, a_ref, x_v, v_v, a_v, x_p, v_p
@@ -228,6 +236,7 @@ class Sampled:
         h.insert(0, y)
         if len(h) > LoopTiming.MAX_LAG:
             h.pop()
+        self.timing.commit(y, self._x_rest)
         self.k += 1
         return V_sat
 
@@ -243,24 +252,7 @@ class Sampled:
         self.y_play = y
         return y
 
-    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
-               t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
         """One sample: measurements and reference at t_k in, drive voltage V_in(k) out (each
         law's own; see :meth:`CascadeController.sample`)."""
         raise NotImplementedError(f"{type(self).__name__} has no law")
-
-    def on_grid(self, t: float) -> bool:
-        """True when ``t`` is a sampling instant (to 1e-6 of a sample)."""
-        n = t / self.Ts
-        return abs(n - round(n)) < 1e-6
-
-    def check_step(self, h: float):
-        """Raise ``ValueError`` unless the communication step ``h`` is Ts/n: then every step
-        starts on the sampling grid or inside one sample (:meth:`on_grid` decides when to sample)."""
-        if not (h > 0 and math.isfinite(h)):
-            raise ValueError(f"communication step {h!r} s must be positive and finite")
-        ratio = self.Ts / h
-        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(
-                f"communication step {h:.6g} s does not divide the sampling time Ts = {self.Ts:.6g} s; "
-                "the controller can only run with steps Ts/n")

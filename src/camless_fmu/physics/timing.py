@@ -1,37 +1,46 @@
-"""Host-independent timing of the sampled loop: time stamps, re-timed reference, predicted state.
+"""Host-independent timing of the sampled loop: the loop delay found from the physical signals.
 
-A host decides in which order the FMUs step. With Gauss-Seidel, controller first, the drive
-voltage V(k) computed from the measurements at t_k acts over [t_k, t_k+1] and the servo and the
-valve see its effect in the same step; under Jacobi every connection adds one communication
-step (V -> piezo -> servo -> valve: the piezo position reflects V(k) two steps later, the valve
-three); a Gauss-Seidel order that steps the lift profile first hands the controller the
-reference of t_k+1 with the measurements of t_k. The controller cannot see the order, but it can
-see how old its data are, from time stamps carried along the loop:
+A host decides in which order the FMUs step, and every connection a schedule delays adds a
+communication step to the loop. With Gauss-Seidel, controller first, the drive voltage V(k)
+computed from the measurements at t_k acts over [t_k, t_k+1] and the piezo position measured
+at t_k+1 reflects it: the ideal sampled loop, a lag of one sample. Jacobi delays every
+connection: the piezo position reflects V(k) two samples later than in the ideal loop, the
+valve three. Any Gauss-Seidel order lies between the two (a connection is delayed when its
+destination steps before its source).
 
-* the controller outputs ``t_V_in``, the sample time t_k of the voltage it outputs;
-* each plant FMU outputs the stamp of the input it consumed in its last step (piezo
-  ``t_dx_p`` from ``t_V_in``, servo ``t_x_sk`` from ``t_dx_p``, valve ``t_x_v`` from ``t_x_sk``);
-* the lift profile outputs ``t_ref``, the time at which its reference values hold.
+The controller finds the extra delay of its inner loop, ``n_p`` samples (0 to 3), from its own
+commands and the measured piezo state alone (:class:`LoopTiming`): a bank of one-step
+predictors on its model of the piezo/servo mechanics (:class:`InnerPredictor`), one per
+candidate delay ``d``, each driven by the P-layer voltage applied ``d`` samples before the
+nominal one::
 
-At the sample t_k the measured piezo position reflects the voltages up to the stamp ``t_x_sk``;
-the lag in samples is ``L_p = round((t_k - t_x_sk) / Ts)``, 1 in the nominal schedule. The
-``n_p = L_p - 1`` voltages sent since are committed and will act before V(k) does, so the
-inner law works on the state predicted over them (a Smith predictor on the controller's own
-model of the piezo/servo mechanics, driven by the modelled P-layer voltages it applied)::
+    x^(k | d) = Phi x(k-1) + Gamma (0, K_x b y(k-1-d) / a_n)
+    J_d(k) = mu J_d(k-1) + |v(k) - v^(k | d)|^2 + omega_n^2 |x(k) - x^(k | d)|^2
 
-    x(j+1) = Phi x(j) + Gamma (0, K_x b y(j) / a_n),   j = k - n_p .. k - 1
+The candidate with the smallest weighted error explains the measurements; a change needs an
+error half that of the current choice (no hunting while nothing moves: in the dwell every
+candidate predicts the same).
 
-The valve's lag ``n_v = round((t_k - t_x_v) / Ts) - 1`` is bridged by a Taylor prediction of the
-measured position and velocity with the estimated acceleration, ``x + v tau + a tau^2 / 2`` with
-``tau = n_v Ts`` (the pressure is not measured, so no model prediction), and the reference is
-taken at the same instant: ``t_k + n_v Ts``, re-timed from the instant ``t_ref`` at which it holds
-by the Taylor series of the profile (x, v, a and the differenced jerk).
+The valve's lag behind the servo position is not observable from the valve's smooth response
+(a one-sample shift of the flow changes the velocity by a second-order term); it is 0 or 1
+sample in every Gauss-Seidel order and 1 under Jacobi (whose inner delay of 2 no Gauss-Seidel
+order has). So ``n_v = n_p + 1`` for ``n_p >= 2`` and ``n_v = n_p + 1/2`` otherwise: half a
+sample off in every order, where a whole sample too few makes the loop oscillate
+(docs/model.md 5.7).
 
-With the nominal schedule every correction is zero and the laws are exactly the paper's. An
-input that is not connected keeps its start value (far in the past) and is read as "no stamp":
-the nominal schedule is assumed. A host that steps the plant before the controller gives the
-controller measurements of t_k+1 while stamping them as t_k data: the lags are then read as
-nominal and the reference is one step late (see docs/model.md).
+Committed voltages are bridged by a Smith predictor in its unbiased form
+(:meth:`LoopTiming.piezo_path`): the measured state plus the change the model's own parallel
+run made over the last ``n_p`` samples, so that a model whose gain differs from the plant's
+adds no steady offset (starting the model from the measurement would drift to the model's
+equilibrium). The valve state is predicted over ``n_v`` samples on the model of Fig. 7
+(:class:`OuterPredictor`), and the reference is taken at the instant the command acts by its
+Taylor series (:func:`advance_reference`).
+
+What no signal can tell: whether the reference of a sample holds at the instant of the
+valve measurement or a sample apart (a Gauss-Seidel order that steps the lift profile and the
+valve plant on different sides of the controller). Shifting the reference by a step and moving
+the profile across the controller in the order give the controller the same inputs, so the
+offset is unobservable; ``reference_lead`` (samples, default 0) states it.
 """
 
 from __future__ import annotations
@@ -39,45 +48,7 @@ from __future__ import annotations
 from camless_fmu.physics.linear import AffineFlow
 from camless_fmu.physics.params.views import ModelView
 
-__all__ = ["LoopTiming", "InnerPredictor", "OuterPredictor", "advance_reference", "NO_STAMP"]
-
-#: start value of an unconnected stamp input: "no stamp"
-NO_STAMP = -1.0e9
-
-
-class LoopTiming:
-    """Extra loop delays (in samples) and the reference's lead (in seconds) from the stamps."""
-
-    #: lags beyond this many samples are not believed (an unconnected or broken stamp)
-    MAX_LAG = 8
-
-    def __init__(self, Ts: float):
-        self.Ts = Ts
-        self.reset()
-
-    def reset(self):
-        self.n_p = 0          # committed voltages not yet seen in the piezo position
-        self.n_v = 0          # steps the valve measurement lags behind the nominal schedule
-        self.lead_ref = 0.0   # t_ref - t_k [s]
-
-    def _extra(self, t: float, stamp: float) -> int:
-        lag = round((t - stamp) / self.Ts)
-        return lag - 1 if 1 <= lag <= self.MAX_LAG + 1 else 0
-
-    def update(self, t: float, t_ref: float, t_x_sk: float, t_x_v: float):
-        self.n_p = self._extra(t, t_x_sk)
-        self.n_v = self._extra(t, t_x_v)
-        lead = t_ref - t
-        self.lead_ref = lead if abs(lead) <= self.MAX_LAG * self.Ts else 0.0
-
-
-def advance_reference(x: float, v: float, a: float, j: float, tau: float):
-    """The reference ``tau`` seconds later (or earlier) by its Taylor series to the jerk."""
-    if tau == 0.0:
-        return x, v, a
-    return (x + tau * (v + tau * (0.5 * a + tau * j / 6.0)),
-            v + tau * (a + 0.5 * tau * j),
-            a + tau * j)
+__all__ = ["LoopTiming", "InnerPredictor", "OuterPredictor", "advance_reference"]
 
 
 class InnerPredictor:
@@ -91,6 +62,11 @@ class InnerPredictor:
         self.flow = AffineFlow([[0.0, 1.0], [-c_n / a_n, -b_n / a_n]])
         self.gain = K_x * b / a_n
         self.Ts = Ts
+        self.omega2 = c_n / a_n
+
+    def step(self, x: float, v: float, y: float):
+        """The state one sample after (x, v) with the P-layer voltage y held."""
+        return self.flow.step((x, v), (0.0, self.gain * y), self.Ts)
 
     def predict(self, x: float, v: float, y_newest_first, n: int):
         """States after each of the ``n`` most recent inputs (``y_newest_first[0]`` the last
@@ -100,6 +76,93 @@ class InnerPredictor:
             x, v = self.flow.step((x, v), (0.0, self.gain * y_newest_first[i]), self.Ts)
             out.append((x, v))
         return out
+
+
+class LoopTiming:
+    """The loop delay the host adds, found from the commands and the measured piezo state.
+
+    ``n_p``: extra samples before a voltage shows in the measured piezo position (0 in the ideal
+    loop); ``n_v``: the same for the valve (``n_p + 1/2`` or ``n_p + 1``, module docstring);
+    ``lead_ref``: how far the reference leads the measurements [s] (``reference_lead`` Ts).
+    """
+
+    #: candidate extra delays of the inner loop: 0 .. CANDIDATES - 1 samples
+    CANDIDATES = 4
+    #: histories are kept this long (samples)
+    MAX_LAG = 8
+    #: forgetting factor of the prediction errors (a memory of 200 samples, 4 ms)
+    FORGET = 0.995
+    #: a new candidate must explain the measurements this much better than the current one
+    SWITCH = 0.5
+
+    def __init__(self, Ts: float, model: InnerPredictor, reference_lead: float = 0.0, identify: bool = True):
+        self.Ts, self.model = Ts, model
+        self.reference_lead = reference_lead
+        self.identify_delay = identify
+        self.reset()
+
+    def reset(self):
+        self.n_p = 0
+        self.n_v = 0.0
+        self.lead_ref = self.reference_lead * self.Ts
+        self.J = [0.0] * self.CANDIDATES
+        self.prev = None          # the measured piezo state of the last sample
+        self.parallel = []        # the model's own run, newest first: (x, v) after each input
+
+    def get_state(self):
+        return dict(n_p=self.n_p, n_v=self.n_v, J=list(self.J), prev=self.prev, parallel=list(self.parallel))
+
+    def set_state(self, s):
+        self.n_p, self.n_v, self.J = int(s["n_p"]), float(s["n_v"]), [float(x) for x in s["J"]]
+        self.prev = None if s["prev"] is None else tuple(s["prev"])
+        self.parallel = [tuple(x) for x in s["parallel"]]
+
+    def update(self, x_p: float, v_p: float, y_hist):
+        """One sample: score every candidate delay on the measured piezo state ``(x_p, v_p)``,
+        ``y_hist`` the P-layer voltages applied, newest first; sets ``n_p`` and ``n_v``."""
+        if self.identify_delay and self.prev is not None and len(y_hist) >= self.CANDIDATES:
+            x0, v0 = self.prev
+            w2, J, mu = self.model.omega2, self.J, self.FORGET
+            for d in range(self.CANDIDATES):
+                xd, vd = self.model.step(x0, v0, y_hist[d])
+                J[d] = mu * J[d] + (v_p - vd) * (v_p - vd) + w2 * (x_p - xd) * (x_p - xd)
+            best = 0
+            for d in range(1, self.CANDIDATES):
+                if J[d] < J[best]:
+                    best = d
+            if J[best] < self.SWITCH * J[self.n_p]:
+                self.n_p = best
+        self.prev = (x_p, v_p)
+        self.n_v = self.n_p + (1.0 if self.n_p >= 2 else 0.5) if self.identify_delay else 0.0
+
+    def commit(self, y: float, x_start: float):
+        """Step the parallel model with the P-layer voltage ``y`` just applied (it starts at rest
+        at ``x_start``)."""
+        par = self.parallel
+        if not par:
+            par.append((x_start, 0.0))
+        par.insert(0, self.model.step(par[0][0], par[0][1], y))
+        if len(par) > self.MAX_LAG + 1:
+            par.pop()
+
+    def piezo_path(self, x_p: float, v_p: float) -> list:
+        """The piezo states after each of the ``n_p`` committed voltages, oldest first: the
+        measured state plus the change of the parallel model over the same inputs."""
+        par = self.parallel
+        n = self.n_p if self.n_p < len(par) else len(par) - 1
+        if n <= 0:
+            return []
+        x0, v0 = par[n]
+        return [(x_p + par[n - j][0] - x0, v_p + par[n - j][1] - v0) for j in range(1, n + 1)]
+
+
+def advance_reference(x: float, v: float, a: float, j: float, tau: float):
+    """The reference ``tau`` seconds later (or earlier) by its Taylor series to the jerk."""
+    if tau == 0.0:
+        return x, v, a
+    return (x + tau * (v + tau * (0.5 * a + tau * j / 6.0)),
+            v + tau * (a + 0.5 * tau * j),
+            a + tau * j)
 
 
 class OuterPredictor:
@@ -112,9 +175,10 @@ class OuterPredictor:
         Q = K_q (x_sk - x_null)
 
     integrated with four Euler sub-steps per sample (Ts / T_H = 0.1), from the measured
-    position and velocity and the estimated acceleration. On the seat the position and velocity
-    stay 0 while ``a`` (the acceleration of the free valve, from the pressure) is negative;
-    the prediction lifts off when it turns positive.
+    position and velocity and the estimated acceleration; a fraction of a sample is its share
+    of the sub-steps. On the seat the position and velocity stay 0 while ``a`` (the
+    acceleration of the free valve, from the pressure) is negative; the prediction lifts off
+    when it turns positive.
     """
 
     SUBSTEPS = 4
@@ -124,15 +188,19 @@ class OuterPredictor:
         self._m = ModelView(m)   # what predict reads
         self.A_e = m.A_AK + m.K2Lidx
 
-    def predict(self, x: float, v: float, a: float, F: float, x_sk_seq, d: float = 0.0):
-        """``d`` [m3/s] is the estimated flow disturbance, added to the modelled flow."""
+    def predict(self, x: float, v: float, a: float, F: float, x_sk_seq, d: float = 0.0, n: float = -1.0):
+        """Over ``n`` samples (default: one per servo position), the servo at ``x_sk_seq[i]``
+        during sample i (the last one held); ``d`` [m3/s] is the estimated flow disturbance,
+        added to the modelled flow."""
         m, h = self._m, self.Ts / self.SUBSTEPS
         g = m.V_M * m.A_AK * m.V_H / m.T_H
-        for x_sk in x_sk_seq:
-            Q = m.K_q * (x_sk - m.x_sk_null) + d
-            for _ in range(self.SUBSTEPS):
-                da = (g * (Q - self.A_e * v) - (m.T_M * a + v + m.V_M * F) / m.T_H - a) / m.T_M
-                x, v, a = x + h * v, v + h * a, a + h * da
-                if x <= 0.0 and v <= 0.0:
-                    x, v = 0.0, 0.0    # on the seat: a is the acceleration it would have if free
+        total = len(x_sk_seq) * self.SUBSTEPS if n < 0.0 else int(round(n * self.SUBSTEPS))
+        last = len(x_sk_seq) - 1
+        for i in range(total):
+            j = i // self.SUBSTEPS
+            Q = m.K_q * (x_sk_seq[j if j < last else last] - m.x_sk_null) + d
+            da = (g * (Q - self.A_e * v) - (m.T_M * a + v + m.V_M * F) / m.T_H - a) / m.T_M
+            x, v, a = x + h * v, v + h * a, a + h * da
+            if x <= 0.0 and v <= 0.0:
+                x, v = 0.0, 0.0    # on the seat: a is the acceleration it would have if free
         return x, v, a

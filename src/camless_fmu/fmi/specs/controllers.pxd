@@ -5,10 +5,11 @@ from camless_fmu.physics.sampling cimport Sampled
 cdef class _CtrlCore:
     cdef dict __dict__
     cdef public Sampled ctrl
-    cdef public double t0, t_V_in
+    cdef public double t0
+    cdef public long n
 
 @cython.locals(k=Sampled)
 cpdef list _ctrl_read(_CtrlCore c)
 
-@cython.locals(k=Sampled)
+@cython.locals(k=Sampled, Ts=double, end=double)
 cpdef list _ctrl_step(_CtrlCore c, list u, double t, double h)

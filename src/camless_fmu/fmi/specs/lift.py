@@ -25,7 +25,7 @@ class _LiftCore:
 
 def _lift_read(c):
     x, v, a, j, crank = c.values
-    return [x, v, a, crank, j, c.t]
+    return [x, v, a, crank, j]
 
 
 def _lift_init(c, u, t0):
@@ -49,7 +49,6 @@ LIFT = FmuSpec(
              Port("v_v_ref", "m/s", "desired valve velocity"),
              Port("a_v_ref", "m/s2", "desired valve acceleration"),
              Port("crank_angle", "deg", "crank angle in [0, 720)"),
-             Port("j_v_ref", "m/s3", "desired valve jerk"),
-             Port("t_ref", "s", "time stamp: the time at which the reference values hold")],
+             Port("j_v_ref", "m/s3", "desired valve jerk")],
     create=lambda r: _LiftCore(r[""]),
     initialize=_lift_init, step=_lift_step, read=_lift_read)

@@ -1,4 +1,4 @@
 # Compiled declarations of piezo.py (see camless_fmu/_compiled.py).
 from camless_fmu.physics.piezo cimport PiezoElectrical
 
-cpdef list _pz_read(PiezoElectrical c, double stamp)
+cpdef list _pz_read(PiezoElectrical c)

@@ -23,10 +23,9 @@ The paper gives no numbers. Sources used below:
 from __future__ import annotations
 
 from camless_fmu.physics.params.base import ParameterError, describe, with_overrides
-from camless_fmu.physics.params.control import ControllerModel, ControllerParams, PIDParams, hold_point
+from camless_fmu.physics.params.control import ControllerModel, ControllerParams, PIDParams
 from camless_fmu.physics.params.plant import (HydraulicParams, LiftProfileParams, PiezoElectricalParams,
                                               SensorParams, ServoValveParams)
 
 __all__ = ["ParameterError", "PiezoElectricalParams", "ServoValveParams", "HydraulicParams", "LiftProfileParams",
-           "ControllerParams", "PIDParams", "ControllerModel", "SensorParams", "describe", "with_overrides",
-           "hold_point"]
+           "ControllerParams", "PIDParams", "ControllerModel", "SensorParams", "describe", "with_overrides"]

@@ -1,4 +1,4 @@
-"""Parameter records of the controllers and of their model of the plant; the hold point."""
+"""Parameter records of the controllers and of their model of the plant."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from camless_fmu.physics.params.base import P, ParameterError, _Checked
 from camless_fmu.physics.params.plant import HydraulicParams, PiezoElectricalParams, ServoValveParams
 
-__all__ = ["ControllerParams", "PIDParams", "ControllerModel", "hold_point"]
+__all__ = ["ControllerParams", "PIDParams", "ControllerModel"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,13 @@ class _DriveParams(_Checked):
                          "closing left it", kind="int")
     power_on_start: bool = P(False, "", 0, 1, "start from V_in = 0 (power-on) instead of the hold "
                              "voltage of the seated valve", kind="bool")
+    delay_compensation: bool = P(True, "", 0, 1, "find the loop delay the host adds from the commands and the "
+                                 "measured piezo state, predict over it and re-time the reference (off: the ideal "
+                                 "sampled loop is assumed; docs/model.md 5.7)", kind="bool")
+    reference_lead: float = P(0.0, "", -1, 1, "samples by which the reference leads the valve measurement in the "
+                              "host's schedule (1: a Gauss-Seidel order that steps the lift profile before the "
+                              "controller and the valve plant after it; not observable from the signals, "
+                              "docs/model.md 5.7)")
     branch_from_play: bool = P(True, "", 0, 1, "hysteresis branch q from the demanded P-layer voltage against a "
                                "play operator with a deadband (off: from the direction of the reference's "
                                "motion, as the paper states; docs/model.md 5.3)", kind="bool")
@@ -59,8 +66,8 @@ class ControllerParams(_DriveParams):
                                    "leakage) with an extended-state observer (off: it costs 0.16 % of the lift "
                                    "on the nominal plant; see docs/model.md 5.8)", kind="bool")
     omega_dob: float = P(3.0e4, "rad/s", 0, 1e5, "poles of the disturbance observer", lo_open=True)
-    dob_lag_exponent: float = P(0.3, "", 0, 2, "the observer's poles slow as (1 + n_v)^-exponent with the "
-                                "measurement's extra lag n_v (samples)")
+    dob_lag_exponent: float = P(1.0, "", 0, 2, "the observer's poles slow as (1 + n_v)^-exponent with the "
+                                "valve measurement's extra lag n_v (samples; docs/model.md 5.8)")
     dob_order: int = P(2, "", 1, 2, "disturbance model of the observer: 1 constant, 2 ramping (sampled design)", kind="int")
     dob_in_landing: bool = P(False, "", 0, 1, "cancel the estimated disturbance in the set-down after the event "
                              "too (the estimate is the event's; docs/model.md 5.8)", kind="bool")
@@ -73,8 +80,8 @@ class ControllerParams(_DriveParams):
     liftoff_pull: float = P(3.0, "", 0, 1e3, "samples over which the seated pressure is pulled to its rising target", lo_open=True)
     inner_accel_ff: float = P(1.0, "", 0, 1, "weight of the differenced reference acceleration in the inner law")
     hold_integral: float = P(1.0, "", 0, 1, "rate of the inner integral while the seated valve is held and "
-                             "the servo has drifted more than half the hold opening towards opening, as a "
-                             "fraction of its rate in flight (0: frozen)")
+                             "the servo has drifted more than half the hold opening towards opening or more than "
+                             "the hold opening towards closing, as a fraction of its rate in flight (0: frozen)")
     eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
                         "drive: the hold needs no fast correction)", lo_open=True)
     paper_law: bool = P(False, "", 0, 1, "run eqs. (35) and (62) as printed, with only the sign and misprint "
@@ -86,10 +93,11 @@ class ControllerParams(_DriveParams):
                    "(off: the law runs in the dwell; docs/model.md 5.7)", kind="bool")
     set_down: bool = P(True, "", 0, 1, "set a valve still open after the event down along a virtual reference "
                        "(off: the law follows the resting reference; docs/model.md 5.7)", kind="bool")
-    load_capture: bool = P(True, "", 0, 1, "hand the load found at lift-off to the disturbance observer "
+    load_capture: bool = P(True, "", 0, 1, "find the load that held the valve from the pressure that lifts it "
                            "(docs/model.md 5.9)", kind="bool")
-    delay_compensation: bool = P(True, "", 0, 1, "predict over the loop delay the host adds and re-time the "
-                                 "reference (off: the ideal sampled loop is assumed; docs/model.md 5.7)", kind="bool")
+    load_model: bool = P(True, "", 0, 1, "feed the load found at lift-off forward with the gas model's decay "
+                         "exp(-x_v / x_gas) (off: hand it to the disturbance observer as a flow; docs/model.md 5.9)",
+                         kind="bool")
 
 
 @dataclass(frozen=True)
@@ -159,22 +167,3 @@ class ControllerModel(_Checked):
     @property
     def d_m(self) -> float:
         return self.V_H * self.V_M * self.A_AK
-
-
-def hold_point(piezo: PiezoElectricalParams | None = None, servo: ServoValveParams | None = None,
-               hyd: HydraulicParams | None = None, hold_opening: float | None = None) -> dict:
-    """The seated valve held shut, at rest: the drive voltage and the positions it gives.
-
-    The servo at ``x_null - hold_opening`` (a small closing opening), the piezo at
-    ``x_p = x_sk / W``, the free stroke ``dx_p = c_n x_p / K_x`` (statics of the mechanics), and
-    the drive voltage charged along the rising branch of the band, ``V_in = dx_p / D_x + V_h``.
-    These are the start values of the plant FMUs' inputs, so that a host that does not propagate
-    initial outputs through the connections still starts at rest.
-    """
-    piezo, servo, hyd = piezo or PiezoElectricalParams(), servo or ServoValveParams(), hyd or HydraulicParams()
-    if hold_opening is None:
-        hold_opening = ControllerParams().hold_opening
-    x_sk = hyd.x_sk_null - hold_opening
-    x_p = x_sk / servo.W
-    dx_p = servo.c_n * x_p / servo.K_x
-    return dict(V_in=dx_p / piezo.D_x + piezo.V_h, dx_p=dx_p, x_p=x_p, x_sk=x_sk)

@@ -29,15 +29,15 @@ cdef class ModelView(_View):
 
 cdef class StageView(_View):
     cdef public double Ts, branch_deadband, hold_opening, seat_band, landing_speed, V_min, V_max
-    cdef public bint hysteresis_compensation, gas_feedforward, power_on_start, branch_from_play
+    cdef public bint hysteresis_compensation, gas_feedforward, power_on_start, branch_from_play, delay_compensation
+    cdef public double reference_lead
     cdef public long hold_branch
 
 cdef class ControllerParamsView(StageView):
     cdef public long method, accel_estimate, observer_flow, dob_order
     cdef public double eta_outer, lambda_outer, integral_outer, eta_inner, lambda_inner, integral_inner, omega_observer, omega_dob
     cdef public double dob_lag_exponent, dob_limit, liftoff_lift, liftoff_lag_exponent, liftoff_pull, inner_accel_ff, hold_integral, eta_hold
-    cdef public bint disturbance_observer, dob_in_landing, paper_law, hold, set_down, load_capture
-    cdef public bint delay_compensation
+    cdef public bint disturbance_observer, dob_in_landing, paper_law, hold, set_down, load_capture, load_model
     cdef public long outer_surface
 
 cdef class PIDParamsView(StageView):
