@@ -9,7 +9,8 @@ import pytest
 from scipy import signal
 
 from camless_fmu.fmi.registry import SPECS
-from camless_fmu.physics.params import hold_point, HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
+from camless_fmu.physics.rest import hold_point
+from camless_fmu.physics.params import HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
 
 NAMES = ["PiezoElectrical", "MechanicalServoValve", "HydraulicValvePlant", "ValveLiftProfile",
          "CascadeController", "PIDCascadeController"]

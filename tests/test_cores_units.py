@@ -12,33 +12,94 @@ from camless_fmu.physics.gas import gas_force, gas_force_array
 from camless_fmu.physics.hydraulic import HydraulicPlant
 from camless_fmu.physics.lift import LiftProfile
 from camless_fmu.physics.params import (ControllerModel, HydraulicParams, LiftProfileParams, ParameterError,
-                                        PiezoElectricalParams, SensorParams, ServoValveParams, describe, hold_point,
+                                        PiezoElectricalParams, SensorParams, ServoValveParams, describe,
                                         with_overrides)
+from camless_fmu.physics.rest import hold_point
 from camless_fmu.physics.pid import PIDCascadeController
 from camless_fmu.physics.piezo import PiezoElectrical
 from camless_fmu.physics.sensor import PositionSensor
 from camless_fmu.physics.servo import ServoValve
-from camless_fmu.physics.timing import NO_STAMP, InnerPredictor, LoopTiming, OuterPredictor, advance_reference
+from camless_fmu.physics.timing import InnerPredictor, LoopTiming, OuterPredictor, advance_reference
 
 TS = 20e-6
 
 
 # -- timing ----------------------------------------------------------------------------------------
-def test_loop_timing_reads_lags_from_stamps():
-    tm = LoopTiming(TS)
-    t = 100 * TS
-    tm.update(t, t, t - TS, t - TS)                 # the nominal schedule
-    assert (tm.n_p, tm.n_v, tm.lead_ref) == (0, 0, 0.0)
-    tm.update(t, t + TS, t - 3 * TS, t - 4 * TS)    # Jacobi: the valve three samples more, profile ahead
-    assert (tm.n_p, tm.n_v) == (2, 3) and tm.lead_ref == pytest.approx(TS)
-    tm.update(t, NO_STAMP, NO_STAMP, NO_STAMP)      # unconnected stamps: the nominal schedule
-    assert (tm.n_p, tm.n_v, tm.lead_ref) == (0, 0, 0.0)
-    tm.update(t, t, t - 9 * TS, t - 10 * TS)        # MAX_LAG = 8 extra samples still believed
-    assert (tm.n_p, tm.n_v) == (8, 0)
-    tm.update(t, t, t, t)                           # a stamp of now: no lag, not negative
-    assert (tm.n_p, tm.n_v) == (0, 0)
+def _delayed_model_run(d_true, n=120, seed=5):
+    """The controller's own model of the mechanics as the plant, its input delayed by ``d_true``
+    extra samples (what a host's schedule does), driven by a varied P-layer voltage."""
+    m = ControllerModel()
+    model = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, TS)
+    rng = np.random.default_rng(seed)
+    ys = list(70.0 + 10.0 * np.cumsum(rng.normal(0.0, 1.0, n)) / np.sqrt(n))
+    x, v = 30e-6, 0.0
+    states, applied = [], []
+    for k in range(n):
+        states.append((x, v))               # measured at sample k
+        applied.insert(0, ys[k])            # the command of sample k, newest first
+        y = applied[d_true] if len(applied) > d_true else ys[0]
+        x, v = model.step(x, v, y)
+    return model, states, ys
+
+
+@pytest.mark.parametrize("d_true", [0, 1, 2, 3])
+def test_loop_timing_finds_the_extra_delay_of_the_inner_loop(d_true):
+    """Each candidate delay predicts the measured piezo state one sample ahead from the voltage
+    applied that many samples earlier; the true delay explains the measurements exactly."""
+    model, states, ys = _delayed_model_run(d_true)
+    tm = LoopTiming(TS, model)
+    hist = []
+    for k, (x, v) in enumerate(states):
+        tm.update(x, v, hist)
+        hist.insert(0, ys[k])
+        del hist[LoopTiming.MAX_LAG:]
+    assert tm.n_p == d_true
+    assert tm.n_v == d_true + (1.0 if d_true >= 2 else 0.5)
+    assert tm.J[d_true] < 1e-12 * max(tm.J)
+
+
+def test_loop_timing_holds_its_choice_without_excitation_and_resets():
+    model, states, ys = _delayed_model_run(2)
+    tm = LoopTiming(TS, model)
+    hist = []
+    for k, (x, v) in enumerate(states):
+        tm.update(x, v, hist)
+        hist.insert(0, ys[k])
+    assert tm.n_p == 2
+    x, v = model.step(*states[-1], ys[-3])
+    for _ in range(400):                    # the dwell: the voltage held, nothing moves
+        x, v = model.step(x, v, ys[-1])
+        tm.update(x, v, [ys[-1]] * LoopTiming.MAX_LAG)
+    assert tm.n_p == 2
     tm.reset()
-    assert (tm.n_p, tm.n_v, tm.lead_ref) == (0, 0, 0.0)
+    assert (tm.n_p, tm.n_v, tm.lead_ref, tm.parallel, tm.prev) == (0, 0.0, 0.0, [], None)
+    assert LoopTiming(TS, model, identify=False).n_v == 0.0
+    assert LoopTiming(TS, model, reference_lead=1.0).lead_ref == TS
+
+
+def test_unbiased_predictor_adds_the_parallel_models_change():
+    """piezo_path: the measured state plus the change of the model's own run over the committed
+    voltages; a measured state off the model's by a constant stays off by that constant (no
+    drift to the model's equilibrium), and with the plant equal to the model it is the exact
+    prediction."""
+    m = ControllerModel()
+    model = InnerPredictor(m.a_n, m.b_n, m.c_n, m.K_x, m.b_hyst, TS)
+    tm = LoopTiming(TS, model)
+    x0 = 32e-6
+    for y in (70.0, 72.0, 75.0, 71.0):
+        tm.commit(y, x0)
+    tm.n_p = 3
+    par = tm.parallel                       # newest first: after 71, 75, 72, 70 V
+    path = tm.piezo_path(*par[3])           # measured = the model's state before the last three
+    flat = [z for xv in path for z in xv]
+    assert flat == pytest.approx([z for xv in (par[2], par[1], par[0]) for z in xv], rel=1e-12, abs=1e-18)
+    exact = model.predict(*par[3], [71.0, 75.0, 72.0], 3)
+    assert flat == pytest.approx([z for xv in exact for z in xv], rel=1e-9, abs=1e-15)
+    shifted = tm.piezo_path(par[3][0] + 1e-6, par[3][1] - 1e-3)
+    for (xs, vs), (xp, vp) in zip(shifted, path):
+        assert xs - xp == pytest.approx(1e-6, rel=1e-9) and vs - vp == pytest.approx(-1e-3, rel=1e-9)
+    tm.n_p = 0
+    assert tm.piezo_path(1.0, 2.0) == []
 
 
 def test_reference_advanced_by_its_taylor_series():
@@ -138,15 +199,24 @@ def test_state_round_trip_continues_bit_for_bit(make):
 
 
 # -- sampling grid ---------------------------------------------------------------------------------
-def test_sampling_grid_and_steps_that_divide_it():
-    c = CascadeController()
-    assert c.on_grid(0.0) and c.on_grid(7 * TS) and not c.on_grid(7.5 * TS)
-    assert c.on_grid(7 * TS + 1e-12) and not c.on_grid(7 * TS + 1e-9)
-    for h in (TS, TS / 2, TS / 4):
-        c.check_step(h)
-    for h in (0.0, -TS, 3 * TS / 2, 2 * TS, float("nan")):
-        with pytest.raises(ValueError):
-            c.check_step(h)
+@pytest.mark.parametrize("h, samples", [(TS, [1, 1, 1, 1, 1, 1]), (TS / 2, [1, 0, 1, 0, 1, 0]),
+                                        (2 * TS, [2, 2, 2, 2, 2, 2]), (1.5 * TS, [2, 1, 2, 1, 2, 1]),
+                                        (5 * TS, [5, 5, 5, 5, 5, 5])])
+def test_the_controller_samples_at_every_grid_instant_inside_a_step(h, samples):
+    """A step [t, t + h) holds the grid instants t0 + k Ts in it: the controller samples at each,
+    with the inputs held, whatever h is (30 us: two, one, two, ...)."""
+    from camless_fmu.fmi.specs.controllers import _CtrlCore, _ctrl_init, _ctrl_step
+
+    core = _CtrlCore(CascadeController())
+    _ctrl_init(core, None, 0.0)
+    u = [0.0, 0.0, 0.0, 0.0, 0.0, hold_point()["x_p"], 0.0]
+    got = []
+    for k in range(6):
+        before = core.n
+        _ctrl_step(core, u, k * h, h)
+        got.append(core.n - before)
+    assert got == samples
+    assert core.n == round(6 * h / TS + 0.5 - 1e-9) or core.n == sum(samples)
 
 
 # -- sensor ----------------------------------------------------------------------------------------
@@ -231,13 +301,19 @@ def test_lift_profile_crank_angle_and_timing():
 
 def test_hold_point_by_hand():
     """x_SK = 0.33 mm - 7.5 um; x_p = x_SK / 10; dx_p = c_n x_p / K_x with c_n = 5.1e7 + 1e6 +
-    2e4 * 10^2 = 5.4e7 N/m; V_in = dx_p / D_x + V_h."""
+    2e4 * 10^2 = 5.4e7 N/m; V_in = dx_p / D_x + V_h; the force in the stack
+    F_z = K_x (dx_p - x_p); the flow force F_sk = -K_ff (x_SK - x_null) (p_S + p) at the seated
+    pressure p = V_H K_q (x_SK - x_null) (closing side: the opening to tank)."""
     h = hold_point()
     x_sk = 0.33e-3 - 7.5e-6
     dx_p = 5.4e7 * x_sk / 10 / 5.1e7
     assert h["x_sk"] == pytest.approx(x_sk, rel=1e-12) and h["x_p"] == pytest.approx(x_sk / 10, rel=1e-12)
     assert h["dx_p"] == pytest.approx(dx_p, rel=1e-12)
     assert h["V_in"] == pytest.approx(dx_p / (70e-6 / 150.0) + 10.0, rel=1e-12)
+    assert h["F_z"] == pytest.approx(5.1e7 * (dx_p - x_sk / 10), rel=1e-9)
+    hp = HydraulicParams()
+    p = hp.V_H * hp.K_q * (x_sk - hp.x_sk_null)
+    assert h["F_sk"] == pytest.approx(-hp.K_flow_force * (x_sk - hp.x_sk_null) * (hp.p_S + p), rel=1e-9)
     assert hold_point(hold_opening=0.0)["x_sk"] == pytest.approx(0.33e-3)
 
 
@@ -262,8 +338,8 @@ def test_records_describe_their_fields_and_take_overrides():
 
 
 def test_a_saved_controller_state_is_a_snapshot():
-    """Saved, then driven on with the loop delays of Jacobi (so the histories matter): the saved
-    state does not move, and two restores from it continue alike."""
+    """Saved, then driven on (the histories, the delay bank and the parallel model matter): the
+    saved state does not move, and two restores from it continue alike."""
     import copy
 
     def drive(c, k0, n):
@@ -272,8 +348,7 @@ def test_a_saved_controller_state_is_a_snapshot():
         for k in range(k0, k0 + n):
             t = k * TS
             x, v, a, _, _ = prof.evaluate(t)
-            out.append(c.sample(x, v, a, 0.99 * x, 0.99 * v, 32e-6 + 1e-7 * (k % 7), 1e-4, t=t, t_ref=t,
-                                t_x_sk=t - 3 * TS, t_x_v=t - 4 * TS))
+            out.append(c.sample(x, v, a, 0.99 * x, 0.99 * v, 32e-6 + 1e-7 * (k % 7), 1e-4))
         return out
 
     for make in (CascadeController, PIDCascadeController):
@@ -327,15 +402,6 @@ def test_sensor_reading_is_the_truth_plus_the_seeded_draw():
     twin = PositionSensor()
     twin.set_state({"x_out": 4e-3, "rng": twin.rng.bit_generator.state})
     assert twin.x_out == 4e-3 and isinstance(twin.x_out, float)
-
-
-def test_step_errors_name_the_step_and_the_sampling_time():
-    c = CascadeController()
-    with pytest.raises(ValueError, match=r"communication step 0\.0 s must be positive and finite"):
-        c.check_step(0.0)
-    with pytest.raises(ValueError, match=r"communication step 3e-05 s does not divide the sampling time "
-                                         r"Ts = 2e-05 s; the controller can only run with steps Ts/n"):
-        c.check_step(30e-6)
 
 
 def test_hydraulic_state_carries_seat_and_gas():

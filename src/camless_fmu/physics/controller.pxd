@@ -63,6 +63,9 @@ cdef class CascadeController(Sampled):
     @cython.locals(p=ControllerParamsView, v_land=double)
     cpdef tuple landing_errors(self, SampleData s)
 
+    @cython.locals(p=ControllerParamsView, f=double)
+    cpdef aim_above_seat(self, SampleData s)
+
     @cython.locals(m=ModelView, p=ControllerParamsView, Ts=double, p_est=double, scale=double, target=double,
                    rate=double, dp=double)
     cpdef double charge(self, double Q, double x_ref)

@@ -382,6 +382,20 @@ class CascadeController(Sampled):
         v_land = -p.landing_speed if self.x_land > -p.seat_band else 0.0
         return self.x_land - s.x_v, v_land - s.v_v, -s.a_v
 
+    def aim_above_seat(self, s):
+        """The end of the closing stroke aimed ``landing_margin`` above the seat (docs/model.md
+        5.7): below ``landing_height`` the reference is raised by ``m (1 - x_ref / h)``, so the
+        valve arrives after the reference has ended and is set down at ``landing_speed``: a
+        tracking error of a few micrometres at the end of the stroke would otherwise land it at
+        the reference's speed some samples before its end (0.3 m/s for 10 um). Its derivatives
+        scale by ``1 - m / h``; it costs at most ``m`` of tracking error below ``h``."""
+        p = self._p
+        f = p.landing_margin / p.landing_height
+        s.x_ref += p.landing_margin - f * s.x_ref
+        s.v_ref *= 1.0 - f
+        s.a_ref *= 1.0 - f
+        s.j_ref *= 1.0 - f
+
     def charge(self, Q: float, x_ref: float) -> float:
         """The flow of the lift-off charge (docs/model.md 5.9), ``Q`` the law's.
 
@@ -516,6 +530,8 @@ class EventPhase:
     def flow(self, c, s):
         if not s.rest:
             c.x_land = None
+        if c.on.set_down and s.v_ref < 0.0 and s.x_ref < c._p.landing_height:
+            c.aim_above_seat(s)
         Q, s_o = c.outer_law(s.x_ref - s.x_v, s.v_ref - s.v_v, s.a_ref - s.a_v, s)
         Q_ff = c.feedforward(s)
         p = c._p

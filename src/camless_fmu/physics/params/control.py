@@ -95,6 +95,10 @@ class ControllerParams(_DriveParams):
                        "(off: the law follows the resting reference; docs/model.md 5.7)", kind="bool")
     load_capture: bool = P(True, "", 0, 1, "find the load that held the valve from the pressure that lifts it "
                            "(docs/model.md 5.9)", kind="bool")
+    landing_margin: float = P(10e-6, "m", 0, 1e-3, "height above the seat the end of the closing stroke aims at, so "
+                              "that the set-down lands the valve (0: the reference as it is; docs/model.md 5.7)")
+    landing_height: float = P(160e-6, "m", 0, 1e-2, "reference lift below which the landing margin is added on the "
+                              "closing stroke", lo_open=True)
     load_model: bool = P(True, "", 0, 1, "feed the load found at lift-off forward with the gas model's decay "
                          "exp(-x_v / x_gas) (off: hand it to the disturbance observer as a flow; docs/model.md 5.9)",
                          kind="bool")
