@@ -58,12 +58,15 @@ def test_non_finite_input_during_a_step(fmu, runner, name, value):
     assert r.get(SPECS[name].outputs[0].name) == before      # outputs of the last good step kept
 
 
-def test_controller_refuses_a_step_off_its_grid(fmu, runner):
+def test_controller_takes_a_step_off_its_grid(fmu, runner):
+    """A step of 15 us is not Ts/n: the controller samples at the grid instants inside each step
+    (0, 20, 40 us fall in the steps starting at 0, 15, 30 us) and holds its output between."""
     r = runner(fmu("CascadeController"))
     r.init_done()
-    with pytest.raises(FMICallException, match="discard"):
+    V0 = r.get("V_in")
+    for _ in range(4):
         r.step(15e-6)
-    assert "does not divide the sampling time" in r.messages[-1][1]
+    assert r.get("V_in") == pytest.approx(V0, abs=5.0)      # at rest: the hold voltage
 
 
 def test_controller_holds_its_output_between_samples(fmu, runner):

@@ -28,7 +28,8 @@ def test_fmu_validates_and_runs_alone(fmu, name):
         assert (v.unit or "") == declared[v.name], v.name
         if v.type == "Real" and v.causality == "parameter":
             assert v.min is not None and v.max is not None, v.name
-    assert sum(1 for u in declared.values() if u) > 0.7 * len(declared)
+    reals = [v["unit"] for v in SPECS[name].variables() if v["kind"] == "real"]
+    assert sum(1 for u in reals if u) > 0.7 * len(reals)
     res = fmpy.simulate_fmu(fmu(name), stop_time=2e-3, output_interval=20e-6)
     assert len(res) == 101
     for col in res.dtype.names:
@@ -97,7 +98,7 @@ def test_hysteresis_loop_width(fmu, runner, model):
 def test_servo_step_response_and_eigenfrequency(fmu, runner):
     p = ServoValveParams()
     r = runner(fmu("MechanicalServoValve"))
-    r.set(dx_p=0.0)          # at rest at zero stroke (the default start is the hold point)
+    r.set(dx_p=0.0, F_sk=0.0)    # at rest at zero stroke, no flow force (the default start is the hold point)
     r.init_done()
     d = 30e-6
     wn = math.sqrt(p.c_n / p.a_n)

@@ -315,6 +315,8 @@ def test_hold_point_by_hand():
     p = hp.V_H * hp.K_q * (x_sk - hp.x_sk_null)
     assert h["F_sk"] == pytest.approx(-hp.K_flow_force * (x_sk - hp.x_sk_null) * (hp.p_S + p), rel=1e-9)
     assert hold_point(hold_opening=0.0)["x_sk"] == pytest.approx(0.33e-3)
+    from camless_fmu.fmi.specs.controllers import X_P_REST
+    assert X_P_REST == pytest.approx(h["x_p"], rel=1e-12)       # the controller FMU's start of x_p
 
 
 def test_records_describe_their_fields_and_take_overrides():

@@ -267,7 +267,7 @@ def test_cli_validate_list_and_export(fmu_dir, tmp_path, capsys):
     assert cli(["list", "ports", str(fmu_dir / "HydraulicValvePlant.fmu")]) == 0
     assert "x_sk" in capsys.readouterr().out
     assert cli(["list", "ports", "HydraulicValvePlant", "--fmus", str(fmu_dir)]) == 0   # by model name
-    assert "t_x_v" in capsys.readouterr().out
+    assert "v_seat" in capsys.readouterr().out
     assert cli(["list", "ports", "NoSuchModel", "--fmus", str(fmu_dir)]) == 1
     assert "neither an FMU file nor a model name" in capsys.readouterr().err
     assert cli(["list", "scenarios"]) == 0

@@ -295,9 +295,9 @@ def test_two_instances_of_one_fmu_share_its_folder_and_outlive_each_other(fmu_di
         s.instantiate(0.0, 0.01)
         s.enter_init()
         s.exit_init()
-        s.bind(["V_in", "F_z", "t_V_in"], ["V_z"])
+        s.bind(["V_in", "F_z"], ["V_z"])
     for s, V in ((a, 80.0), (b, 100.0)):
-        s.set_inputs([V, 0.0, 0.0])
+        s.set_inputs([V, 0.0])
         for k in range(50):
             s.do_step(k * 20e-6, 20e-6)
     V_a, V_b = a.get_outputs()[0], b.get_outputs()[0]

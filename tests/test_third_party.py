@@ -52,7 +52,6 @@ def test_unitless_third_party_profile_swaps_in_and_runs(fmu_dir, tmp_path, caplo
         out = run_scenario(sc, fmu_dir=fmu_dir, write=False)
     text = caplog.text
     assert "no unit" in text and "lift.x_v_ref" in text            # the warning names both ends
-    assert "no time stamp t_ref" in text
     m = out.metrics
     assert out.result.status == "complete"
     assert m["max_position_error_rel"] < 0.02                      # tracked, not only run

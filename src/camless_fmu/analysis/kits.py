@@ -72,9 +72,9 @@ def _controller_inputs(t, fmu_dir):
     from camless_fmu.studies.runner import simulate_system
     from camless_fmu.cosim.system import default_system
 
-    names = ["x_v_ref", "v_v_ref", "a_v_ref", "x_v", "v_v", "x_p", "v_p", "t_ref", "t_x_sk", "t_x_v"]
-    src = {"x_v_ref": "lift", "v_v_ref": "lift", "a_v_ref": "lift", "t_ref": "lift", "x_v": "hydraulic",
-           "v_v": "hydraulic", "t_x_v": "hydraulic", "x_p": "servo", "v_p": "servo", "t_x_sk": "servo"}
+    names = ["x_v_ref", "v_v_ref", "a_v_ref", "x_v", "v_v", "x_p", "v_p"]
+    src = {"x_v_ref": "lift", "v_v_ref": "lift", "a_v_ref": "lift", "x_v": "hydraulic",
+           "v_v": "hydraulic", "x_p": "servo", "v_p": "servo"}
     res = simulate_system(default_system(fmu_dir), record=[f"{src[n]}.{n}" for n in names])
     return {n: np.interp(t, res.time, res[f"{src[n]}.{n}"]) for n in names}
 
@@ -102,7 +102,7 @@ KITS = {
     "ValveLiftProfile": Kit("ValveLiftProfile", 15e-3, None, ("x_v_ref", "v_v_ref", "a_v_ref", "crank_angle"),
                             "no inputs: one 8000 rpm cycle of the profile"),
     "CascadeController": Kit("CascadeController", 15e-3, "closed-loop", ("V_in", "x_sk_ref", "Q_th_ref"),
-                             "one 8000 rpm cycle of the references, measurements and time stamps the "
+                             "one 8000 rpm cycle of the references and measurements the "
                              "controller saw in the closed loop"),
     "PIDCascadeController": Kit("PIDCascadeController", 15e-3, "closed-loop", ("V_in", "x_sk_ref", "Q_th_ref"),
                                 "the same inputs as the CascadeController kit"),

@@ -49,9 +49,12 @@ class Master:
     SCHEMES = SCHEMES
 
     def __init__(self, slaves, connections, step: float = 20e-6, scheme: str = "gauss-seidel",
-                 order=None, parameters=None, propagate_init: bool = True):
+                 order=None, parameters=None, propagate_init: bool = True, exchange_init: bool = True):
         """``propagate_init=False`` starts every connection at 0 in the first step, as
-        ``fmpy.ssp.simulate_ssp`` does, instead of at the initial outputs (for comparisons)."""
+        ``fmpy.ssp.simulate_ssp`` does, instead of at the initial outputs (for comparisons).
+        ``exchange_init=False`` exchanges nothing during initialization, as simple hosts do:
+        each FMU initializes from the start values of its inputs, and the first step hands it
+        the initial outputs of its sources."""
         self.slaves = list(slaves)
         self.by_name = {s.name: s for s in self.slaves}
         if len(self.by_name) != len(self.slaves):
@@ -64,6 +67,7 @@ class Master:
         self.connections = [tuple(c) for c in connections]
         self.parameters = parameters or {}
         self.propagate_init = propagate_init
+        self.exchange_init = exchange_init
         self._check_connections()
         self.order = gauss_seidel_order(self.slaves, self.connections, order)
         self.init_order = topological_order(self.slaves, self.connections, "init")
@@ -193,7 +197,7 @@ class Master:
                 s.set_parameters(self.parameters[s.name])
             s.enter_init()
         buf = {name: list(self.by_name[name].get_outputs()) for name in self.init_order}
-        for _ in range(len(self.slaves) + 1 if self.propagate_init else 0):
+        for _ in range(len(self.slaves) + 1 if self.propagate_init and self.exchange_init else 0):
             changed = False
             for name in self.init_order:
                 s = self.by_name[name]

@@ -76,34 +76,12 @@ class System:
                            f"components: {', '.join(c.name for c in self.components)}")
 
     def replace_source(self, name: str, source) -> "System":
-        """A copy with component ``name`` taken from another FMU (the same ports expected).
-
-        The time-stamp ports (``t_*``, see :mod:`camless_fmu.physics.timing`) are optional: a
-        connection of one that the new FMU does not have is dropped with a warning, and the
-        controller then assumes the nominal schedule for that signal.
-        """
+        """A copy with component ``name`` taken from another FMU (the same ports expected: a
+        connection to a port the new FMU lacks is reported where the system is checked)."""
         self.component(name)
         comps = [Component(c.name, str(source) if c.name == name else c.source, dict(c.parameters))
                  for c in self.components]
-        conns = list(self.connections)
-        try:
-            ports = fmu_ports(source)
-        except SystemError_:
-            ports = None        # a missing or broken FMU is reported where the system is checked
-        if ports is not None:
-            have = set(ports["inputs"]) | set(ports["outputs"])
-            kept = []
-            for c in conns:
-                port = c.start_connector if c.start_element == name else (
-                    c.end_connector if c.end_element == name else None)
-                if port is not None and port.startswith("t_") and port not in have:
-                    log.warning("%s (%s) has no time stamp %s: %s.%s -> %s.%s left out", name,
-                                Path(source).name, port, c.start_element, c.start_connector,
-                                c.end_element, c.end_connector)
-                    continue
-                kept.append(c)
-            conns = kept
-        return System(self.name, comps, conns, self.start_time, self.stop_time)
+        return System(self.name, comps, list(self.connections), self.start_time, self.stop_time)
 
 
 def fmu_ports(fmu_path) -> dict:

@@ -200,7 +200,8 @@ class Sampled:
         if self.y_play is None:
             self.y_play = 0.0
         if self.holding:
-            if self._p.hold_branch == 1:
+            hb = self._p.hold_branch
+            if hb == 1 or (hb == 2 and self.timing.n_p < 2):
                 self.q = 1
         elif not self._branch_play:
             self._branch_from_motion()

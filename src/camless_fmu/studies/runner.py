@@ -81,13 +81,14 @@ def _recordable(master: Master, names, strict: bool) -> list:
 
 
 def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time=None, cycles=1.0,
-                    record=None, order=None, raise_on_error=True) -> Result:
-    """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles."""
+                    record=None, order=None, raise_on_error=True, exchange_init=True) -> Result:
+    """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles;
+    ``exchange_init=False``: a host that exchanges nothing during initialization."""
     from camless_fmu.studies.scenario import DEFAULT_RECORD, Scenario
 
     sc = Scenario(name="adhoc", step=step, scheme=scheme, cycles=cycles, stop_time=stop_time)
     stop = stop_time_for(sc, system)
-    master = Master.from_system(system, step=step, scheme=scheme, order=order)
+    master = Master.from_system(system, step=step, scheme=scheme, order=order, exchange_init=exchange_init)
     rec = _recordable(master, record or DEFAULT_RECORD, strict=bool(record))
     try:
         return master.run(stop, record=rec)

@@ -6,7 +6,6 @@ from camless_fmu.fmi.spec import FmuSpec, Port
 from camless_fmu.physics.controller import CascadeController
 from camless_fmu.physics.pid import PIDCascadeController
 from camless_fmu.physics.params import ControllerModel, ControllerParams, PIDParams
-from camless_fmu.physics.rest import hold_point
 
 __all__ = ["CASCADE", "PID"]
 
@@ -54,13 +53,17 @@ def _ctrl_step(c, u, t, h):
     return _ctrl_read(c)
 
 
+#: the piezo position at the hold point: what the servo outputs at rest (the x_p of
+#: physics.rest.hold_point, here from the records, so that this FMU carries no plant core)
+X_P_REST = (ControllerModel().x_sk_null - ControllerParams().hold_opening) / ControllerModel().W
+
 _CTRL_INPUTS = [Port("x_v_ref", "m", "desired valve lift"),
                 Port("v_v_ref", "m/s", "desired valve velocity"),
                 Port("a_v_ref", "m/s2", "desired valve acceleration"),
                 Port("x_v", "m", "measured valve position"),
                 Port("v_v", "m/s", "measured valve velocity"),
                 Port("x_p", "m", "measured piezo position (start: the nominal hold point)",
-                     start=hold_point()["x_p"]),
+                     start=X_P_REST),
                 Port("v_p", "m/s", "measured piezo velocity")]
 _CTRL_OUTPUTS = [Port("V_in", "V", "drive voltage, held over each sampling period"),
                  Port("Q_th_ref", "m3/s", "flow demanded by the outer law"),
