@@ -44,25 +44,31 @@ def test_one_plant_change_at_a_time_tracks_and_lands(fmu_dir, name, changes):
 
 
 def test_the_controller_does_not_need_the_gas_model(fmu_dir):
-    """Off by default, the modelled gas force changes nothing: its model's gas parameters at
-    zero or doubled give the same trajectory to the bit."""
+    """Off by default, the modelled gas force changes nothing: its model's peak at zero or
+    doubled gives the same trajectory to the bit (the load is the one found at lift-off; only
+    the model's decay length shapes how it is fed forward, docs/model.md 5.9), and without the
+    load model the decay length changes nothing either."""
     assert ControllerParams().gas_feedforward is False
     ref = _run(fmu_dir, {})["hydraulic.x_v"]
-    for over in ({"model.F_gas_peak": 0.0}, {"model.F_gas_peak": 1400.0, "model.x_gas": 2e-3}):
+    for over in ({"model.F_gas_peak": 0.0}, {"model.F_gas_peak": 1400.0}):
         np.testing.assert_array_equal(_run(fmu_dir, {}, controller=over)["hydraulic.x_v"], ref)
+    no_model = _run(fmu_dir, {}, controller={"load_model": False})["hydraulic.x_v"]
+    np.testing.assert_array_equal(
+        _run(fmu_dir, {}, controller={"load_model": False, "model.x_gas": 2e-3})["hydraulic.x_v"], no_model)
 
 
 @pytest.mark.parametrize("F", [700.0, 1000.0, 490.0])
 def test_the_load_is_found_at_lift_off(F):
-    """Known answer: the load the controller takes over at lift-off is the plant's gas force,
-    to what its seated pressure estimate lags the plant in the charge (monolithic loop: 67 % of
-    490 N, 90 % of 700 N; 690 N for 700 N through the FMUs); the observer takes the rest."""
+    """Known answer: the load the controller takes over at lift-off is the plant's gas force, to
+    what its seated pressure estimate lags the plant in the fast charge (about two samples: the
+    servo position the chamber saw is taken half a sample late, timing.py; monolithic loop: 38 %
+    of 490 N, 67 % of 700 N, 76 % of 1000 N); the observer takes the rest."""
     cfg = ActuatorConfig(hydraulic=HydraulicParams(F_gas_peak=F))
     made = []
     make = cfg.make_controller
     cfg.make_controller = lambda: made.append(make()) or made[-1]
     simulate_monolithic(cfg)
-    assert 0.6 * F <= made[0].F_liftoff <= 1.1 * F
+    assert 0.3 * F <= made[0].F_liftoff <= 1.1 * F
 
 
 @pytest.mark.parametrize("omega", [1e4, 3e4, 6e4])

@@ -271,9 +271,10 @@ def build_parser():
     r.add_argument("--cycles", type=float, help="engine cycles to simulate")
     r.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
     r.add_argument("--no-progress", action="store_true")
-    r.add_argument("--engine", choices=["master", "libcosim", "fmu-container"], default="master",
-                   help="co-simulation engine: this project's master, OSP libcosim (libcosimpy), or "
-                        "Renault's FMU Container (fmu-manipulation-toolbox, parallel mode)")
+    r.add_argument("--engine", choices=["master", "libcosim", "fmu-container", "ssp", "ecos"], default="master",
+                   help="co-simulation engine: this project's master, OSP libcosim (libcosimpy), Renault's "
+                        "FMU Container (fmu-manipulation-toolbox, parallel mode), fmpy.ssp.simulate_ssp, or "
+                        "Vico/ecos (ecospy)")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="validate FMUs (fmpy), systems (.ssp) and scenarios (.toml)")
     v.add_argument("paths", nargs="+")

@@ -37,7 +37,9 @@ from camless_fmu.cosim.system import default_system  # noqa: E402
 
 from camless_fmu.analysis import REPORT_NAMES  # noqa: E402
 from camless_fmu.analysis.docgen import between_markers  # noqa: E402
+from camless_fmu.analysis.ablation import report_ablation  # noqa: E402
 from camless_fmu.analysis.hosts_report import report_hosts  # noqa: E402
+from camless_fmu.analysis.schedules_report import report_orders  # noqa: E402
 from camless_fmu.analysis.robustness import report_robustness  # noqa: E402
 
 __all__ = ["REPORTS", "run_report"]
@@ -88,32 +90,86 @@ def _fig_event(res, title, path):
     plt.close(fig)
 
 
+TS = ControllerParams().Ts
+DEFAULT_ETA = {"outer": ControllerParams().eta_outer, "inner": ControllerParams().eta_inner}
+
+
+def effective_eta(eta: float, method: int) -> float:
+    """The gain the realisable law applies: eta / (1 + eta Ts) for Backward Euler, eta for
+    Forward Euler (docs/model.md 5.2): BE at eta is FE at this gain, to the bit."""
+    return eta / (1.0 + eta * TS) if method == 0 else eta
+
+
+def eta_for(effective: float, method: int) -> float:
+    """The parameter eta that gives the law the gain ``effective`` (BE: below 1/Ts only)."""
+    return effective / (1.0 - effective * TS) if method == 0 else effective
+
+
+def _gains(eta_o: float, eta_i: float, method: int) -> str:
+    return (f"eta_o {eta_o:.3g}, eta_i {eta_i:.3g} (applied {effective_eta(eta_o, method):.3g}, "
+            f"{effective_eta(eta_i, method):.3g}; FE limit 2/Ts = {2 / TS:.0e})")
+
+
+def _best_inner(fmu_dir, laws: dict, method: int) -> float:
+    """The inner eta of ``method`` with the smallest error in the eta sweep's grid (8000 rpm,
+    nominal model, the outer law at BE's default applied gain)."""
+    best, best_e = None, float("inf")
+    eta_o = eta_for(effective_eta(DEFAULT_ETA["outer"], 0), method)
+    for eta in ETAS["inner"]:
+        res = simulate_system(_system(fmu_dir, controller__method=method, controller__eta_inner=float(eta),
+                                      controller__eta_outer=eta_o, **laws), raise_on_error=False)
+        m = metrics(res)
+        e = m.get("max_position_error", float("inf")) if res.status == "complete" else float("inf")
+        if m.get("landed") and e is not None and e < best_e:
+            best, best_e = float(eta), e
+    return best
+
+
 def report_controllers(out: Path, fmu_dir) -> str:
-    cases = [
-        ("cascade, Backward Euler", "CascadeController", {}),
-        ("cascade, Forward Euler", "CascadeController", {"controller__method": 1}),
-        ("cascade, BE, no hysteresis compensation", "CascadeController", {"controller__hysteresis_compensation": False}),
-        ("PID-PID with feed-forward", "PIDCascadeController", {}),
-        ("PID-PID, no hysteresis compensation", "PIDCascadeController", {"controller__hysteresis_compensation": False}),
-    ]
+    """The cascade in both discretisations, fairly: at the same eta, at the same applied gain
+    (where the two are one law), and each at its own best inner eta; the paper's law and the
+    default controller; the PID-PID alternative."""
     rows, data = [], {}
+    eo, ei = DEFAULT_ETA["outer"], DEFAULT_ETA["inner"]
+    for law_label, laws in (("default controller", {}), ("the paper's law", {"controller__paper_law": True})):
+        best = {method: _best_inner(fmu_dir, laws, method) for method in (0, 1)}
+        cases = [("BE, default eta", 0, eo, ei),
+                 ("FE, the same eta", 1, eo, ei),
+                 ("FE at BE's applied gains", 1, effective_eta(eo, 0), effective_eta(ei, 0)),
+                 ("BE, best inner eta of the sweep", 0, eo, best[0]),
+                 ("FE, best inner eta of the sweep", 1, eta_for(effective_eta(eo, 0), 1), best[1])]
+        for rpm in (8000.0, 7000.0):
+            for label, method, eta_o, eta_i in cases:
+                if eta_i is None:
+                    continue
+                res = simulate_system(_system(fmu_dir, lift__rpm=rpm, controller__method=method,
+                                              controller__eta_outer=eta_o, controller__eta_inner=eta_i, **laws),
+                                      raise_on_error=False)
+                m = metrics(res)
+                data[f"{rpm:.0f} {law_label}, {label}"] = dict(m, eta_outer=eta_o, eta_inner=eta_i, method=method)
+                rows.append([f"{rpm:.0f}", law_label, label, _gains(eta_o, eta_i, method),
+                             f"{m['max_position_error'] * 1e6:.1f}" if m.get("max_position_error") is not None else "-",
+                             f"{100 * m['max_position_error_rel']:.2f}" if m.get("max_position_error_rel") is not None else "-",
+                             landing_text(m) if res.status == "complete" else res.status])
+                if law_label == "default controller" and label == "BE, default eta":
+                    _fig_event(res, f"Exhaust valve, {rpm:.0f} rpm, 700 N gas force, cascade (Backward Euler)",
+                               out / f"event_{rpm:.0f}rpm.png")
     for rpm in (8000.0, 7000.0):
-        for label, ctrl, params in cases:
-            res = simulate_system(_system(fmu_dir, ctrl, lift__rpm=rpm, **params))
-            m = metrics(res)
+        for label, ctrl, params in (("PID-PID with feed-forward", "PIDCascadeController", {}),
+                                    ("default controller, no hysteresis compensation", "CascadeController",
+                                     {"controller__hysteresis_compensation": False})):
+            m = metrics(simulate_system(_system(fmu_dir, ctrl, lift__rpm=rpm, **params)))
             data[f"{rpm:.0f} {label}"] = m
-            rows.append([f"{rpm:.0f}", label, f"{m['max_position_error'] * 1e6:.1f}",
-                         f"{100 * m['max_position_error_rel']:.2f}", f"{m['max_velocity_error']:.2f}",
-                         landing_text(m), f"{m['V_in_min']:.0f} .. {m['V_in_max']:.0f}",
-                         f"{m['x_sk_max'] * 1e3:.3f}"])
-            if label == "cascade, Backward Euler":
-                fig = out / f"event_{rpm:.0f}rpm.png"
-                _fig_event(res, f"Exhaust valve, {rpm:.0f} rpm, 700 N gas force, cascade (Backward Euler)", fig)
+            rows.append([f"{rpm:.0f}", label, "", "", f"{m['max_position_error'] * 1e6:.1f}",
+                         f"{100 * m['max_position_error_rel']:.2f}", landing_text(m)])
     (out / "controllers.json").write_text(json.dumps(data, indent=2))
-    return ("Gauss-Seidel, controller first, 20 us, one engine cycle, nominal parameters, 8 mm lift, "
-            "700 N gas force.\n\n" + _md_table(
-                ["rpm", "controller", "max position error [um]", "[% of lift]", "max velocity error [m/s]",
-                 "seating velocity [m/s]", "V_in range [V]", "max servo position [mm]"], rows))
+    return ("Gauss-Seidel, controller first, the physical wiring, 20 us, one engine cycle, nominal "
+            "parameters, 8 mm lift, 700 N gas force. The realisable Backward Euler law at eta is the "
+            "Forward Euler law at eta / (1 + eta Ts): the rows at the same applied gain are one law. "
+            "The best inner eta is the sweep's (report eta) at 8000 rpm, the outer law at BE's "
+            "default applied gain.\n\n" + _md_table(
+                ["rpm", "controller", "discretisation", "gains [1/s]", "max position error [um]",
+                 "[% of lift]", "seating velocity [m/s]"], rows))
 
 
 def report_force(out: Path, fmu_dir) -> str:
@@ -149,20 +205,23 @@ ETAS = {"outer": np.logspace(2.5, 6.0, 8), "inner": np.logspace(3.0, 6.5, 8)}
 
 def eta_sweep(fmu_dir, etas=None) -> dict:
     """Max tracking error [m] against eta, per loop, both methods, nominal model and -20 %
-    mismatch, on the paper's laws (:data:`MODEL_BASED`: the claims are about them); ``inf`` for
+    mismatch, on the paper's laws (:data:`PAPER_LAW`: the claims are about them); ``inf`` for
     a run that diverged or lost the valve. Keys ``(loop, "method, model")``.
 
-    Each sweep varies the eta of one loop over three and a half decades; the other loop is at
-    eta_inner = 1e5 (below 2/Ts, usable by both methods) or eta_outer = 1e4 (default).
+    Each sweep varies the eta of one loop over three and a half decades; the other loop is at the
+    same applied gain for both methods (inner 3.3e4, BE's gain at eta 1e5; outer 8.3e3, BE's at
+    its default 1e4), so the sweep compares the methods, not two settings of the other loop.
     """
     etas = etas or ETAS
     m0 = ControllerModel()
     mismatch = {"controller__model__K_q": 0.8 * m0.K_q, "controller__model__a_hyst": 0.8 * m0.a_hyst}
-    laws = {f"controller__{k}": v for k, v in MODEL_BASED.items()}
+    laws = {f"controller__{k}": v for k, v in PAPER_LAW.items()}
     data = {}
     for loop in ("outer", "inner"):
-        other = {"controller__eta_inner": 1e5} if loop == "outer" else {}
         for method, label in ((0, "Backward Euler"), (1, "Forward Euler")):
+            # the other loop at the same applied gain for both methods (3.3e4 inner, 8.3e3 outer)
+            other = ({"controller__eta_inner": eta_for(effective_eta(1e5, 0), method)} if loop == "outer" else
+                     {"controller__eta_outer": eta_for(effective_eta(DEFAULT_ETA["outer"], 0), method)})
             for mm_label, mm in (("nominal model", {}), ("-20 % mismatch", mismatch)):
                 errs = []
                 for eta in etas[loop]:
@@ -225,8 +284,10 @@ def report_eta(out: Path, fmu_dir, etas=None) -> str:
                  **{k: [None if not math.isfinite(v) else v for v in errs] for (lp, k), errs in data.items() if lp == loop}}
           for loop in ("outer", "inner")}
     (out / "eta_sweep.json").write_text(json.dumps(js, indent=2))
-    return ("The paper's laws (gas-force model fed forward, no disturbance observer, no lift-off "
-            "charge): the claims are about them.\n" + eta_tables(data, etas))
+    return ("The paper's law as printed (paper_law, every addition off): the claims are about it. "
+            "The other loop at the same applied gain for both methods; the realisable BE law at eta "
+            "is the FE law at eta / (1 + eta Ts), so a BE point is an FE point further left.\n"
+            + eta_tables(data, etas))
 
 
 def report_error_models(out: Path, fmu_dir=None) -> str:
@@ -263,14 +324,15 @@ def report_error_models(out: Path, fmu_dir=None) -> str:
 #: the paper's laws alone: the modelled gas force fed forward, no observer, no lift-off charge
 #: (a controller without switching on what it measures, whose trajectory varies smoothly with
 #: the communication step; the default's lift-off detection moves by whole samples)
-MODEL_BASED = dict(gas_feedforward=True, disturbance_observer=False, liftoff_lift=0.0)
+#: the paper's law as printed (signs and misprints corrected), every addition off
+PAPER_LAW = dict(paper_law=True)
 
 
 def report_coupling(out: Path, fmu_dir) -> str:
     from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
 
     rows = []
-    for label, ctrl in (("paper's laws (gas model, no observer)", MODEL_BASED), ("default controller", {})):
+    for label, ctrl in (("the paper's law", PAPER_LAW), ("default controller", {})):
         cfg = ActuatorConfig(controller=ControllerParams(**ctrl))
         ref = simulate_monolithic(cfg, step=1e-6)
         mono20 = simulate_monolithic(cfg, step=20e-6)
@@ -360,7 +422,8 @@ def report_faults(out: Path, fmu_dir) -> str:
 
 REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
            "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops,
-           "robustness": report_robustness, "hosts": report_hosts}
+           "robustness": report_robustness, "hosts": report_hosts, "orders": report_orders,
+           "ablation": report_ablation}
 assert tuple(REPORTS) == REPORT_NAMES, "camless_fmu.analysis.REPORT_NAMES must list REPORTS"
 
 

@@ -11,7 +11,11 @@ in its default parallel mode (every embedded FMU from the values of the previous
 and simulates that FMU with fmpy. The container starts the embedded FMUs of a loop from their
 input start values (it does not propagate initial outputs around a loop).
 
-Both return a :class:`camless_fmu.cosim.master.Result`, the same as the master's, so every plot
+``run_ssp`` writes the system as an SSP and runs it in ``fmpy.ssp.simulate_ssp``; ``run_ecos``
+runs it in Vico's ecos (``ecospy``). All of them step every FMU from the values of the previous
+communication point (Jacobi) and wire only what the system connects: the physical ports.
+
+Each returns a :class:`camless_fmu.cosim.master.Result`, the same as the master's, so every plot
 and metric works on it.
 """
 
@@ -27,7 +31,8 @@ import numpy as np
 from camless_fmu.cosim.master import MasterError, Result
 from camless_fmu.cosim.system import System, fmu_ports
 
-__all__ = ["run_libcosim", "build_fmu_container", "make_container", "run_fmu_container"]
+__all__ = ["run_libcosim", "build_fmu_container", "make_container", "run_fmu_container", "run_ssp", "run_ecos",
+           "ENGINES"]
 
 
 def run_libcosim(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
@@ -164,3 +169,97 @@ def run_fmu_container(system: System, stop_time: float, step: float = 20e-6, rec
     times = np.asarray(r["time"], dtype=float)
     return Result(times, sig, {}, status="complete", scheme="FMU Container (parallel)", step=step,
                   wall_time=_time.perf_counter() - wall, steps_done=len(times) - 1)
+
+
+def run_ssp(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
+    """Write the system as an SSP (its connections: the physical wiring) and run it in
+    ``fmpy.ssp.simulate_ssp`` (Jacobi; every connection starts at 0 in the first step)."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    from camless_fmu.cosim.system import write_ssp
+
+    record = list(dict.fromkeys(record or []))
+    n = int(round(stop_time / step))
+    with tempfile.TemporaryDirectory(prefix="camless_ssp_run_") as tmp:
+        ssp = write_ssp(system, Path(tmp) / "system.ssp")
+        wall = _time.perf_counter()
+        try:
+            r = simulate_ssp(str(ssp), stop_time=n * step, step_size=step)
+        except Exception as e:  # noqa: BLE001 - fmpy raises plain exceptions
+            raise MasterError(f"fmpy.ssp.simulate_ssp failed: {e}") from None
+    names = r.dtype.names
+    sig = {}
+    for name in record:
+        comp, var = name.split(".", 1)
+        for key in (name, f"{comp}/{var}", f"{comp}.{var}"):
+            if key in names:
+                sig[name] = np.asarray(r[key], dtype=float)
+                break
+        else:
+            raise MasterError(f"fmpy.ssp.simulate_ssp did not record {name} (it has: {', '.join(names[:8])}, ...)")
+    return Result(np.asarray(r["time"], dtype=float), sig, {}, status="complete", scheme="fmpy.ssp (Jacobi)",
+                  step=step, wall_time=_time.perf_counter() - wall, steps_done=n)
+
+
+def _load_ecos():
+    """``ecospy``, with the oneTBB library it links loaded from the environment first (the ``tbb``
+    wheel puts ``libtbb.so.12`` under the environment's ``lib/``, off the loader's path)."""
+    import ctypes
+    import glob
+    import os
+    import sys
+
+    for lib in glob.glob(os.path.join(sys.prefix, "lib", "libtbb.so.12")):
+        ctypes.CDLL(lib, mode=ctypes.RTLD_GLOBAL)
+    try:
+        import ecospy
+    except (ImportError, OSError) as e:
+        raise MasterError(f"Vico/ecos is not usable here ({e}); pip install ecospy tbb") from None
+    return ecospy
+
+
+def run_ecos(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
+    """Run the system in Vico's ecos engine (``ecospy``, C++, fixed step: Jacobi): the FMUs and
+    the connections as the system says, the parameter values as an initial parameter set."""
+    ecospy = _load_ecos()
+    record = list(dict.fromkeys(record or []))
+    n = int(round(stop_time / step))
+    ident = lambda comp, var: f"{comp}::{var}"  # noqa: E731 - ecos names a variable instance::name
+    structure = ecospy.EcosSimulationStructure()
+    try:
+        for c in system.components:
+            structure.add_model(c.name, str(Path(c.source).resolve()))
+        for c in system.connections:
+            structure.make_real_connection(ident(c.start_element, c.start_connector),
+                                           ident(c.end_element, c.end_connector))
+        params = {ident(c.name, k): v for c in system.components for k, v in c.parameters.items()}
+        if params:
+            structure.add_parameter_set("initial", params)
+        sim = ecospy.EcosSimulation(structure=structure, step_size=step)
+    except Exception as e:  # noqa: BLE001 - ecospy raises plain exceptions
+        raise MasterError(f"ecos could not build the system: {e}") from None
+    wall = _time.perf_counter()
+    data = np.full((n + 1, len(record)), np.nan)
+    try:
+        sim.init(parameter_set="initial" if params else None)
+        for k in range(n + 1):
+            if k:
+                sim.step(1)
+            for j, name in enumerate(record):
+                comp, var = name.split(".", 1)
+                data[k, j] = sim.get_real(ident(comp, var))
+        sim.terminate()
+    except Exception as e:  # noqa: BLE001
+        raise MasterError(f"ecos failed: {e}") from None
+    finally:
+        sim.free()
+    return Result(np.arange(n + 1) * step, {name: data[:, j] for j, name in enumerate(record)}, {},
+                  status="complete", scheme="ecos (Jacobi)", step=step, wall_time=_time.perf_counter() - wall,
+                  steps_done=n)
+
+
+#: engine name -> (run function, what its schedule is)
+ENGINES = {"libcosim": (run_libcosim, "libcosim fixed step (Jacobi)"),
+           "fmu-container": (run_fmu_container, "FMU Container, parallel (Jacobi)"),
+           "ssp": (run_ssp, "fmpy.ssp.simulate_ssp (Jacobi)"),
+           "ecos": (run_ecos, "Vico/ecos fixed step (Jacobi)")}

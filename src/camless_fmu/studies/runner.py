@@ -139,20 +139,16 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
         (folder / "metadata.json").write_text(json.dumps(meta, indent=2, default=str))
     error = None
     try:
-        if engine == "libcosim":
-            from camless_fmu.studies.hosts import run_libcosim
-
-            meta.update(scheme="libcosim fixed step (Jacobi)", order=None, engine="libcosim")
-            res = run_libcosim(system, stop, sc.step, record=record)
-        elif engine == "fmu-container":
-            from camless_fmu.studies.hosts import run_fmu_container
-
-            meta.update(scheme="FMU Container, parallel (Jacobi)", order=None, engine="fmu-container")
-            res = run_fmu_container(system, stop, sc.step, record=record)
-        elif engine == "master":
+        if engine == "master":
             res = master.run(stop, record=record, record_every=sc.record_every, progress=progress)
         else:
-            raise ValueError(f"engine {engine!r} is not 'master', 'libcosim' or 'fmu-container'")
+            from camless_fmu.studies.hosts import ENGINES
+
+            if engine not in ENGINES:
+                raise ValueError(f"engine {engine!r} is not one of master, {', '.join(ENGINES)}")
+            run, scheme = ENGINES[engine]
+            meta.update(scheme=scheme, order=None, engine=engine)
+            res = run(system, stop, sc.step, record=record)
     except CoSimulationError as e:
         error, res = e, e.result
     m = metrics(res)
