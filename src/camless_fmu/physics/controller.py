@@ -36,12 +36,16 @@ branch from the play        q from the demand against a play          ``branch_f
                             operator with a deadband
 disturbance observer        lumped flow disturbance, cancelled        ``disturbance_observer``, 5.8
 lift-off charge             pressure charge while the valve sits      ``liftoff_lift`` (0: off), 5.9
-load capture                the load found at lift-off, to the DOB    ``load_capture``, 5.9
+load capture                the load found at lift-off               ``load_capture``, 5.9
+load model                  fed forward with the gas model's decay   ``load_model``, 5.9
 hold                        a closing servo opening holds the seated  ``hold``, 5.7, 5.10
                             valve, with its own gain and integral
 set-down                    a valve still open after the event        ``set_down``, 5.7
-                            follows a virtual landing reference
-delay compensation          prediction over the host's loop delay     ``delay_compensation``, 5.7
+                            follows a virtual landing reference;
+                            the closing stroke aims 10 um above the   ``landing_margin``
+                            seat so that the set-down lands it
+delay compensation          the host's loop delay found from the      ``delay_compensation``, 5.7
+                            signals, the state predicted over it
 gas feed-forward            the modelled gas force fed forward        ``gas_feedforward``, 5.4
 ==========================  ========================================  ==================
 
