@@ -65,8 +65,8 @@ class ControllerParams(_DriveParams):
     observer_flow: int = P(1, "", 0, 1, "flow driving the observer: 0 the commanded Q_th, 1 the measured servo position",
                            kind="int")
     disturbance_observer: bool = P(True, "", 0, 1, "estimate and cancel a lumped flow disturbance (flow gain, "
-                                   "leakage) with an extended-state observer (off: it costs 0.16 % of the lift "
-                                   "on the nominal plant; see docs/model.md 5.8)", kind="bool")
+                                   "leakage) with an extended-state observer (what it buys: docs/results.md, "
+                                   "ablation; docs/model.md 5.8)", kind="bool")
     omega_dob: float = P(3.0e4, "rad/s", 0, 1e5, "poles of the disturbance observer", lo_open=True)
     dob_lag_exponent: float = P(1.0, "", 0, 2, "the observer's poles slow as (1 + n_v)^-exponent with the "
                                 "valve measurement's extra lag n_v (samples; docs/model.md 5.8)")
