@@ -36,12 +36,16 @@ branch from the play        q from the demand against a play          ``branch_f
                             operator with a deadband
 disturbance observer        lumped flow disturbance, cancelled        ``disturbance_observer``, 5.8
 lift-off charge             pressure charge while the valve sits      ``liftoff_lift`` (0: off), 5.9
-load capture                the load found at lift-off, to the DOB    ``load_capture``, 5.9
+load capture                the load found at lift-off               ``load_capture``, 5.9
+load model                  fed forward with the gas model's decay   ``load_model``, 5.9
 hold                        a closing servo opening holds the seated  ``hold``, 5.7, 5.10
                             valve, with its own gain and integral
 set-down                    a valve still open after the event        ``set_down``, 5.7
-                            follows a virtual landing reference
-delay compensation          prediction over the host's loop delay     ``delay_compensation``, 5.7
+                            follows a virtual landing reference;
+                            the closing stroke aims 10 um above the   ``landing_margin``
+                            seat so that the set-down lands it
+delay compensation          the host's loop delay found from the      ``delay_compensation``, 5.7
+                            signals, the state predicted over it
 gas feed-forward            the modelled gas force fed forward        ``gas_feedforward``, 5.4
 ==========================  ========================================  ==================
 
@@ -57,70 +61,12 @@ from __future__ import annotations
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
 from camless_fmu.physics.params.views import ControllerParamsView
+from camless_fmu.physics.phases import (Additions, ChargePhase, EventPhase, HoldPhase, LawGains, SampleData,
+                                        SetDownPhase)
 from camless_fmu.physics.sampling import Sampled
-from camless_fmu.physics.timing import NO_STAMP, LoopTiming
+from camless_fmu.physics.timing import LoopTiming
 
-__all__ = ["CascadeController", "Sampled", "LawGains", "Additions", "SampleData",
-           "HoldPhase", "ChargePhase", "EventPhase", "SetDownPhase"]
-
-
-class LawGains:
-    """The products of parameters the laws use, computed once per parameter set.
-
-    Each is the same floating-point operation as written in the law, so the results are the
-    same bits as evaluating the products at every sample.
-    """
-
-    def __init__(self, m, p, eta):
-        lam, lam_i = p.lambda_outer, p.lambda_inner
-        self.a_m, self.b_m, self.c_m, self.d_m = m.T_H * m.T_M, m.T_H + m.T_M, m.c_m, m.d_m
-        self.lam2, self.lam_2 = lam * lam, 2.0 * lam                  # lambda^2, 2 lambda
-        self.kappa_o = p.integral_outer * lam ** 3 / 8.0
-        self.eta_o = eta(p.eta_outer)                                 # as discretised (BE/FE)
-        self.eta_i = eta(p.eta_inner)                                 # inner, in flight
-        self.eta_h = eta(min(p.eta_inner, p.eta_hold))                # inner, holding
-        self.kappa_i = p.integral_inner * lam_i * lam_i / 4.0
-        self.gb_i = m.K_x * m.b_hyst / m.a_n                          # G B of the inner law
-        self.neg_c_n, self.neg_W = -m.c_n, -m.W
-        self.half_hold = 0.5 * p.hold_opening
-        self.hold_rate = p.hold_integral * p.Ts
-        self.Q_hold = -m.K_q * p.hold_opening
-        self.two_band = 2.0 * p.seat_band
-        self.W_half = m.W * 0.5
-        self.A_e = m.A_AK + m.K2Lidx
-
-
-class Additions:
-    """Which additions to the paper's law are on: each its parameter, none with ``paper_law``."""
-
-    def __init__(self, p):
-        on = not p.paper_law
-        self.position_surface = on and p.outer_surface == 1
-        self.inner_integral = on and p.integral_inner > 0.0
-        self.branch_from_play = on and p.branch_from_play
-        self.disturbance_observer = on and p.disturbance_observer
-        self.charge = on and p.liftoff_lift > 0.0
-        self.load_capture = on and p.load_capture
-        self.hold = on and p.hold
-        self.set_down = on and p.set_down
-        self.delay_compensation = on and p.delay_compensation
-        self.gas_feedforward = on and p.gas_feedforward
-        self.pressure_observer = on and p.accel_estimate == 0
-
-
-class SampleData:
-    """What one sample knows: the measurements, the reference and the state re-timed over the
-    loop delay (reused from sample to sample)."""
-
-    def __init__(self):
-        self.rest = False          # the reference rests on the seat
-        self.x_meas = 0.0          # measured valve lift [m] (the modes decide on it)
-        self.x_ref_host = 0.0      # the reference lift as the host delivered it [m]
-        self.j_ref = 0.0           # differenced reference jerk [m/s3]
-        self.x_ref = self.v_ref = self.a_ref = 0.0     # reference at the instant the command acts
-        self.x_v = self.v_v = self.a_v = 0.0           # valve state at that instant
-        self.x_p = self.v_p = 0.0                      # piezo state at that instant
-        self.F_gas = self.dF_gas = 0.0                 # modelled gas force and its rate
+__all__ = ["CascadeController", "Sampled"]
 
 
 class CascadeController(Sampled):
@@ -165,7 +111,7 @@ class CascadeController(Sampled):
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
               "v_hat", "y_play", "holding", "e_int", "e_hold", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
-              "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev")
+              "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev", "timing_state", "_gas_ff", "_gas_peak")
 
     @property
     def dob_state(self):
@@ -180,25 +126,23 @@ class CascadeController(Sampled):
         return eta / (1.0 + eta * self.Ts) if self.p.method == 0 else eta
 
     # -- one sample ----------------------------------------------------------------------------
-    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
-               t_ref=NO_STAMP, t_x_sk=NO_STAMP, t_x_v=NO_STAMP, t=None) -> float:
+    def sample(self, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p) -> float:
         """One sample: measurements and reference at t_k in, drive voltage V_in(k) out.
 
-        ``t`` is the sample time and ``t_ref``, ``t_x_sk``, ``t_x_v`` the stamps of the reference
-        and the measurements (:mod:`camless_fmu.physics.timing`); without ``t`` the data are taken
-        as those of the nominal schedule.
+        The loop delay of the host's schedule is found from the measured piezo state and the
+        voltages applied (:mod:`camless_fmu.physics.timing`).
         """
         s = self.s
         F_gas = self._estimate(x_v_ref, v_v_ref, x_v, v_v, x_p)
-        if self.on.delay_compensation and t is not None:
-            self.timing.update(t, t_ref, t_x_sk, t_x_v)
+        if self.on.delay_compensation:
+            self.timing.update(x_p, v_p, self.y_hist)
         if self.on.disturbance_observer:
             self._observe_disturbance(v_v, x_v <= self._p.seat_band and abs(v_v) < 1e-4, F_gas)
         self.pred_d = self.d_hat if self.on.disturbance_observer else 0.0
         s.x_ref_host, s.F_gas, s.dF_gas = x_v_ref, F_gas, -F_gas * v_v / self._m.x_gas
         (s.rest, s.x_meas, s.j_ref, s.x_ref, s.v_ref, s.a_ref, s.x_v, s.v_v, s.a_v, s.x_p,
-         s.v_p) = self._timed_inputs(t if self.on.delay_compensation else None, t_ref, t_x_sk, t_x_v,
-                                     x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p, self._a_hat, F_gas)
+         s.v_p) = self._timed_inputs(self.on.delay_compensation, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
+                                     self._a_hat, F_gas)
         phase = self._phase(s)
         Q, Q_ff, s_o = phase.flow(self, s)
         self.phase, self.s_outer, self.Q_th_ref = phase, s_o, Q
@@ -282,9 +226,14 @@ class CascadeController(Sampled):
         its end; its poles slow as (1 + n_v)^-dob_lag_exponent with the valve's extra lag."""
         m, p, tm, hist = self._m, self._p, self.timing, self.xp_hist
         n_v = tm.n_v
-        lag = n_v - tm.n_p
-        lag = 0 if lag < 0 else (len(hist) - 1 if lag > len(hist) - 1 else lag)
-        Q_m = m.K_q * (m.W * hist[lag] - m.x_sk_null)
+        lag = n_v - tm.n_p                  # 0, 1/2 or 1 sample (timing): between two positions
+        i = int(lag)
+        f = lag - i
+        if i + 1 >= len(hist):
+            x_seen = hist[-1]
+        else:
+            x_seen = hist[i] if f == 0.0 else hist[i] + f * (hist[i + 1] - hist[i])
+        Q_m = m.K_q * (m.W * x_seen - m.x_sk_null)
         if n_v != self._dob_nv:
             # a host that shows the valve n_v samples late leaves the loop less phase: slower poles
             self.dob.set_omega(p.omega_dob * (1 + n_v) ** -p.dob_lag_exponent)
@@ -307,6 +256,11 @@ class CascadeController(Sampled):
             return 0.0
         ob = self.dob
         F = max(m.A_AK * ob.p, 0.0)
+        if self.on.load_model:
+            # this cycle's load, with the gas model's decay (Sampled.gas_model)
+            self._gas_peak = F
+            self._gas_ff = True
+            return F
         ob.p -= F / m.A_AK
         ob.v, ob.r = v_v, 0.0
         ob.d = min(max(ob.d - F / (m.A_AK * m.V_H), -ob.d_max), ob.d_max)
@@ -372,6 +326,20 @@ class CascadeController(Sampled):
         v_land = -p.landing_speed if self.x_land > -p.seat_band else 0.0
         return self.x_land - s.x_v, v_land - s.v_v, -s.a_v
 
+    def aim_above_seat(self, s):
+        """The end of the closing stroke aimed ``landing_margin`` above the seat (docs/model.md
+        5.7): below ``landing_height`` the reference is raised by ``m (1 - x_ref / h)``, so the
+        valve arrives after the reference has ended and is set down at ``landing_speed``: a
+        tracking error of a few micrometres at the end of the stroke would otherwise land it at
+        the reference's speed some samples before its end (0.3 m/s for 10 um). Its derivatives
+        scale by ``1 - m / h``; it costs at most ``m`` of tracking error below ``h``."""
+        p = self._p
+        f = p.landing_margin / p.landing_height
+        s.x_ref += p.landing_margin - f * s.x_ref
+        s.v_ref *= 1.0 - f
+        s.a_ref *= 1.0 - f
+        s.j_ref *= 1.0 - f
+
     def charge(self, Q: float, x_ref: float) -> float:
         """The flow of the lift-off charge (docs/model.md 5.9), ``Q`` the law's.
 
@@ -427,105 +395,17 @@ class CascadeController(Sampled):
         """The inner integral (docs/model.md 5.3, 5.10): in flight at the rate of the surface;
         while holding the seated valve a separate integral runs only while the servo has
         drifted more than half the hold opening towards opening (a stroke-gain error that would
-        open the held servo and lift the valve), at ``hold_integral`` of the rate in flight; it
-        stands still otherwise (through the hysteresis play it would hunt) and is dropped when
-        the hold ends (the error it corrects is that of the hold). Frozen at a voltage limit."""
+        open the held servo and lift the valve) or more than the hold opening towards closing
+        (a hold that deep leaves the next lift-off a deeper chamber to charge), at
+        ``hold_integral`` of the rate in flight. Between the two it stands still: the drive
+        holds the rising branch, so a correction towards closing crosses the hysteresis play,
+        and an integral that reversed within the band would hunt through it. Dropped when the
+        hold ends (the error it corrects is that of the hold). Frozen at a voltage limit."""
         if self.saturated:
             return
         g = self.g
         if not self.holding:
             self.e_int += self.Ts * e
             self.e_hold = 0.0
-        elif g.neg_W * e > g.half_hold:
+        elif g.neg_W * e > g.half_hold or g.neg_W * e < g.neg_hold:
             self.e_hold += g.hold_rate * e
-
-
-class HoldPhase:
-    """Dwell with the valve on its seat (docs/model.md 5.7, 5.10).
-
-    Entry: the reference rests and the measured lift is within the seat band (once holding,
-    within twice the band: a noisy reading must not toggle hold and set-down, each hold start
-    being a branch flip). Law: a small closing flow holds the valve (the law itself would read
-    the seat reaction as a missing acceleration and lift the valve); the inner law runs with
-    ``eta_hold`` and the hold integral; the next lift-off starts with a charge.
-    """
-
-    name = "hold"
-
-    def active(self, c, s) -> bool:
-        return c.on.hold and s.rest and (s.x_meas <= c._p.seat_band or (c.holding and s.x_meas <= c.g.two_band))
-
-    def flow(self, c, s):
-        if s.x_meas > 0.0 and c.on.set_down:
-            c.landing_errors(s)    # the set-down reference goes on descending while a lift is seen
-        c.p_charge = None
-        c.ex_int = 0.0
-        c.holding = True
-        c.charging = True
-        return c.g.Q_hold, c.g.Q_hold, 0.0
-
-
-class SetDownPhase:
-    """A valve still open when the reference is back on its seat (docs/model.md 5.7).
-
-    Entry: the reference rests, the valve does not. Law: the outer law on a virtual reference
-    from the measured lift down at ``landing_speed`` (:meth:`CascadeController.landing_errors`),
-    the event's disturbance estimate cancelled only with ``dob_in_landing``.
-    """
-
-    name = "set-down"
-
-    def active(self, c, s) -> bool:
-        return c.on.set_down and s.rest
-
-    def flow(self, c, s):
-        e_x, e_v, e_a = c.landing_errors(s)
-        Q, s_o = c.outer_law(e_x, e_v, e_a, s)
-        Q_ff = c.feedforward(s)
-        p = c._p
-        if p.dob_in_landing:
-            Q -= c.d_hat
-        c.p_charge = None
-        c.holding = False
-        return Q, Q_ff, s_o
-
-
-class EventPhase:
-    """The valve follows its lift profile: the outer law on the reference, the disturbance
-    estimate cancelled (the flow that reaches the valve is the flow the law designed)."""
-
-    name = "event"
-
-    def active(self, c, s) -> bool:
-        return True
-
-    def flow(self, c, s):
-        if not s.rest:
-            c.x_land = None
-        Q, s_o = c.outer_law(s.x_ref - s.x_v, s.v_ref - s.v_v, s.a_ref - s.a_v, s)
-        Q_ff = c.feedforward(s)
-        p = c._p
-        if not s.rest or p.dob_in_landing:
-            Q -= c.d_hat
-        c.p_charge = None
-        c.holding = False
-        return Q, Q_ff, s_o
-
-
-class ChargePhase(EventPhase):
-    """The reference opens while the valve still sits: the event's law, or the lift-off
-    charge where that demands more (:meth:`CascadeController.charge`, docs/model.md 5.9).
-    Entry: charging (armed by the hold, ended by the lift-off) and the reference moving."""
-
-    name = "charge"
-
-    def active(self, c, s) -> bool:
-        return c.charging and c.on.charge and not s.rest
-
-    def flow(self, c, s):
-        c.x_land = None
-        Q, s_o = c.outer_law(s.x_ref - s.x_v, s.v_ref - s.v_v, s.a_ref - s.a_v, s)
-        Q_ff = c.feedforward(s)
-        Q = c.charge(Q - c.d_hat, s.x_ref_host)
-        c.holding = False
-        return Q, Q_ff, s_o

@@ -81,13 +81,14 @@ def _recordable(master: Master, names, strict: bool) -> list:
 
 
 def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time=None, cycles=1.0,
-                    record=None, order=None, raise_on_error=True) -> Result:
-    """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles."""
+                    record=None, order=None, raise_on_error=True, exchange_init=True) -> Result:
+    """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles;
+    ``exchange_init=False``: a host that exchanges nothing during initialization."""
     from camless_fmu.studies.scenario import DEFAULT_RECORD, Scenario
 
     sc = Scenario(name="adhoc", step=step, scheme=scheme, cycles=cycles, stop_time=stop_time)
     stop = stop_time_for(sc, system)
-    master = Master.from_system(system, step=step, scheme=scheme, order=order)
+    master = Master.from_system(system, step=step, scheme=scheme, order=order, exchange_init=exchange_init)
     rec = _recordable(master, record or DEFAULT_RECORD, strict=bool(record))
     try:
         return master.run(stop, record=rec)
@@ -138,20 +139,16 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
         (folder / "metadata.json").write_text(json.dumps(meta, indent=2, default=str))
     error = None
     try:
-        if engine == "libcosim":
-            from camless_fmu.studies.hosts import run_libcosim
-
-            meta.update(scheme="libcosim fixed step (Jacobi)", order=None, engine="libcosim")
-            res = run_libcosim(system, stop, sc.step, record=record)
-        elif engine == "fmu-container":
-            from camless_fmu.studies.hosts import run_fmu_container
-
-            meta.update(scheme="FMU Container, parallel (Jacobi)", order=None, engine="fmu-container")
-            res = run_fmu_container(system, stop, sc.step, record=record)
-        elif engine == "master":
+        if engine == "master":
             res = master.run(stop, record=record, record_every=sc.record_every, progress=progress)
         else:
-            raise ValueError(f"engine {engine!r} is not 'master', 'libcosim' or 'fmu-container'")
+            from camless_fmu.studies.hosts import ENGINES
+
+            if engine not in ENGINES:
+                raise ValueError(f"engine {engine!r} is not one of master, {', '.join(ENGINES)}")
+            run, scheme = ENGINES[engine]
+            meta.update(scheme=scheme, order=None, engine=engine)
+            res = run(system, stop, sc.step, record=record)
     except CoSimulationError as e:
         error, res = e, e.result
     m = metrics(res)
