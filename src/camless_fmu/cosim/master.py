@@ -17,6 +17,8 @@ initial outputs through the connections in the order of the ``InitialUnknowns`` 
 FMU status (FMI 2.0, 2.1.3): ``fmi2Warning`` is logged and the run goes on; ``fmi2Discard``,
 ``fmi2Error`` and ``fmi2Fatal`` stop the run with a :class:`CoSimulationError` that names the
 FMU, the time, the status and the FMU's log messages, and carries the results computed so far.
+Each slave receives its own FMU's messages (:mod:`camless_fmu.cosim.callbacks`); nothing keeps a
+master alive after its run.
 
 The stepping loop calls fmpy's ctypes functions directly on preallocated value-reference and
 value arrays.
@@ -24,7 +26,6 @@ value arrays.
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import time as _time
 
@@ -40,7 +41,6 @@ __all__ = ["Master", "FmuSlave", "SlaveBase", "Result", "Checkpoint", "CoSimulat
            "AlgebraicLoopError", "MasterError", "STATUS"]
 
 log = logging.getLogger("camless_fmu.cosim.master")
-_CALLBACKS_ALIVE = []
 
 
 class Master:
@@ -67,7 +67,6 @@ class Master:
         self._check_connections()
         self.order = gauss_seidel_order(self.slaves, self.connections, order)
         self.init_order = topological_order(self.slaves, self.connections, "init")
-        self._callbacks = None
 
     @classmethod
     def from_system(cls, system, step: float = 20e-6, scheme: str = "gauss-seidel", order=None,
@@ -86,39 +85,6 @@ class Master:
     def _check_connections(self):
         self.feeds = check_connections(self.connections, {s.name: s.outputs for s in self.slaves},
                                        {s.name: s.inputs for s in self.slaves}, MasterError)
-
-    # -- logging -----------------------------------------------------------------------------
-    def _make_callbacks(self):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-
-        def logger(env, instance, status, category, message):
-            name = instance.decode("utf-8", "replace") if instance else "?"
-            text = message.decode("utf-8", "replace") if message else ""
-            s = self.by_name.get(name)
-            label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-            if s is not None:
-                s._messages.append((label, text))
-            if status >= 1:
-                log.warning("[%s] %s: %s", label, name, text)
-            else:
-                log.debug("[%s] %s: %s", label, name, text)
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
-            pass
-        self._callbacks = cb
-        # an FMU may log after its master is gone: the callback must outlive every master
-        _CALLBACKS_ALIVE.append(cb)
-        return cb
 
     # -- run ---------------------------------------------------------------------------------
     def _bind(self, record):
@@ -183,11 +149,11 @@ class Master:
                 plan.append(("get", c, v))
         return record, units, plan
 
-    def _initialise(self, start_time, stop_time, callbacks, started, resume):
+    def _initialise(self, start_time, stop_time, started, resume):
         """Instantiate, set parameters, propagate the initial outputs through the connections
         (until they settle), leave initialization; returns the exchanged values."""
         for s in self.slaves:
-            s.instantiate(start_time, stop_time, callbacks=callbacks)
+            s.instantiate(start_time, stop_time)
             started.append(s)
             if s.name in self.parameters:
                 s.set_parameters(self.parameters[s.name])
@@ -261,13 +227,12 @@ class Master:
             result.wall_time = _time.perf_counter() - wall
             return result
 
-        cb = self._make_callbacks()
         wall = _time.perf_counter()
         steps_done = 0
         rows = 0
         started = []
         try:
-            buf = self._initialise(start_time, stop_time, cb, started, resume)
+            buf = self._initialise(start_time, stop_time, started, resume)
 
             def record_row(j):
                 for col, (kind, c, x) in enumerate(rec_plan):

@@ -12,6 +12,7 @@ import collections
 import logging
 from pathlib import Path
 
+from camless_fmu.cosim import callbacks as _callbacks
 from camless_fmu.cosim.extract import extracted, process_temp_dir, remove_extracted
 from camless_fmu.cosim.result import STATUS, CoSimulationError, MasterError
 from camless_fmu.cosim.units import variable_unit as unit
@@ -94,6 +95,7 @@ class FmuSlave(SlaveBase):
         self.fmu = None
         self.instantiated = False
         self.dead = False
+        self._route = None         # the key of this instance's messages (callbacks.release)
 
     def _check_pythonfmu_resources(self):
         """pythonfmu's binary crashes the process when its resources are missing: check first."""
@@ -108,13 +110,18 @@ class FmuSlave(SlaveBase):
             raise MasterError(f"{self.name}: {self.path} is damaged: resources/{module}.py is missing")
 
     def instantiate(self, start_time, stop_time, callbacks=None):
+        """A new instance, its messages routed to this slave (``callbacks``: the caller's own,
+        kept alive by the caller)."""
         from fmpy.fmi2 import FMU2Slave
 
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        if callbacks is None:
+            callbacks, self._route = _callbacks.instance_callbacks(self.name, self._messages)
         try:
             self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         except Exception as e:  # noqa: BLE001
+            self._release_route()
             raise CoSimulationError(f"{self.name}: fmi2Instantiate of {self.path.name} failed ({e}); "
                                     f"FMU messages: {self._fmt_messages()}", component=self.name,
                                     time=start_time, messages=self.messages()) from None
@@ -154,8 +161,16 @@ class FmuSlave(SlaveBase):
 
     def free(self):
         if self.fmu is not None and self.instantiated:
-            self.fmu.freeInstance()
             self.instantiated = False
+            try:
+                self.fmu.freeInstance()
+            finally:
+                self._release_route()
+
+    def _release_route(self):
+        if self._route is not None:
+            _callbacks.release(self._route)
+            self._route = None
 
     def bind(self, inputs, outputs):
         from fmpy.fmi2 import fmi2Real, fmi2ValueReference
