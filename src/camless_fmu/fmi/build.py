@@ -76,17 +76,28 @@ hold_script_namespace(globals())  # {hold}
 
 class {model}({base}):
     spec = {spec}
+{tail}'''
+
+#: pythonfmu 0.7 runs the script again at every fmi2Instantiate (the module's namespace as its
+#: globals, a new dict as its locals) and keeps a reference to every class it finds in those
+#: locals: a class statement run there would leave a new class behind per instantiation
+_ONE_CLASS = '''
+
+# pythonfmu runs this script again at every instantiation and keeps every class it finds: give it
+# the class made when the module was imported, not a new one (and not the imported base)
+{model} = globals().get("{model}", {model})
+del {base}
 '''
 
 #: what the script of each FMI version imports its slave from
 _SCRIPT_FMI = {
     2: dict(tool="pythonfmu", base="Fmi2Slave",
             imports="from camless_fmu.fmi.slave import CamlessSlave as Fmi2Slave, hold_script_namespace",
-            hold="works around a reference-count bug of pythonfmu 0.7"),
+            hold="works around a reference-count bug of pythonfmu 0.7", tail=_ONE_CLASS),
     3: dict(tool="pythonfmu3", base="Fmi3Slave",
             imports="from camless_fmu.fmi.slave_core import hold_script_namespace\n"
                     "from camless_fmu.fmi.slave3 import CamlessSlave3 as Fmi3Slave",
-            hold="balances the reference findClass releases on each instantiation"),
+            hold="balances the reference findClass releases on each instantiation", tail=""),
 }
 
 
@@ -95,7 +106,9 @@ def script(model_name: str, fmi: int = 2) -> str:
     if model_name not in FMUS:
         raise ValueError(f"no FMU {model_name!r} is declared in camless_fmu.fmi.registry.FMUS")
     module, spec = FMUS[model_name]
-    return SCRIPT.format(model=model_name, module=module, spec=spec, **_SCRIPT_FMI[fmi])
+    fields = dict(model=model_name, module=module, spec=spec, **_SCRIPT_FMI[fmi])
+    fields["tail"] = fields["tail"].format(**fields)
+    return SCRIPT.format(**fields)
 
 
 def runtime_files(model_name: str, fmi: int = 2) -> dict[str, Path]:
