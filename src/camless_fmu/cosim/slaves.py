@@ -4,6 +4,11 @@
 values, state); :class:`FmuSlave` implements it on fmpy's ``FMU2Slave`` with raw ctypes calls on
 preallocated value-reference and value arrays. The tests step the master with small Python
 stand-ins of the same interface.
+
+An :class:`FmuSlave` made with ``reuse=True`` keeps its instance between runs: ``free`` leaves it
+alive, and the next ``instantiate`` calls ``fmi2Reset`` and ``fmi2SetupExperiment`` on it instead
+of loading the FMU again; an instance that failed fatally or refuses the reset is freed and a new
+one made (:class:`camless_fmu.cosim.pool.SlavePool` keeps such slaves; ``close`` frees them).
 """
 
 from __future__ import annotations
@@ -55,15 +60,17 @@ class FmuSlave(SlaveBase):
     """An FMI 2.0 co-simulation FMU loaded and validated by fmpy (an FMI 3.0 one gives an
     :class:`FmuSlave3`)."""
 
-    def __new__(cls, name: str, fmu_path, unzip_dir=None):
+    def __new__(cls, name: str, fmu_path, unzip_dir=None, reuse: bool = False):
         if cls is FmuSlave and _fmi_version(fmu_path) == "3.0":
             return super().__new__(FmuSlave3)
         return super().__new__(cls)
 
-    def __init__(self, name: str, fmu_path, unzip_dir=None):
+    def __init__(self, name: str, fmu_path, unzip_dir=None, reuse: bool = False):
+        """``reuse``: keep the instance between runs (reset, not reloaded; see the module)."""
         from fmpy import extract, read_model_description
 
         self.name = name
+        self.reuse = bool(reuse)
         self.path = Path(fmu_path)
         if not self.path.exists():
             raise MasterError(f"{name}: FMU {self.path} does not exist")
@@ -111,9 +118,14 @@ class FmuSlave(SlaveBase):
 
     def instantiate(self, start_time, stop_time, callbacks=None):
         """A new instance, its messages routed to this slave (``callbacks``: the caller's own,
-        kept alive by the caller)."""
+        kept alive by the caller); with ``reuse``, the instance of the last run reset instead."""
         from fmpy.fmi2 import FMU2Slave
 
+        if self.reuse:
+            self._messages.clear()          # a run's messages are its own, as in a new instance
+            if self.instantiated and self._reset(start_time, stop_time):
+                return
+            self._free_instance()
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         if callbacks is None:
@@ -126,6 +138,7 @@ class FmuSlave(SlaveBase):
                                     f"FMU messages: {self._fmt_messages()}", component=self.name,
                                     time=start_time, messages=self.messages()) from None
         self.instantiated = True
+        self.dead = False
         self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         f = self.fmu._functions
         self._raw_set, self._raw_get = f["fmi2SetReal"], f["fmi2GetReal"]
@@ -155,11 +168,35 @@ class FmuSlave(SlaveBase):
     def exit_init(self):
         self.fmu.exitInitializationMode()
 
+    def _reset(self, start_time, stop_time) -> bool:
+        """``fmi2Reset`` and ``fmi2SetupExperiment`` on the live instance; False when it failed
+        fatally before or either call does not return fmi2OK or fmi2Warning."""
+        if self.dead or self.fmu is None:
+            return False
+        f = self.fmu._functions
+        if f["fmi2Reset"](self._comp) > 1:
+            return False
+        # as fmpy's setupExperiment: no tolerance, the stop time when there is one
+        defined = stop_time is not None
+        return f["fmi2SetupExperiment"](self._comp, 0, 0.0, start_time, int(defined),
+                                        stop_time if defined else 0.0) <= 1
+
     def terminate(self):
         if not self.dead:
             self.fmu.terminate()
 
     def free(self):
+        """Free the instance; with ``reuse``, keep a live one for the next run (:meth:`close`
+        frees it)."""
+        if self.reuse and self.instantiated and not self.dead:
+            return
+        self._free_instance()
+
+    def close(self):
+        """Free the instance whatever ``reuse`` says."""
+        self._free_instance()
+
+    def _free_instance(self):
         if self.fmu is not None and self.instantiated:
             self.instantiated = False
             try:
@@ -261,8 +298,15 @@ class FmuSlave3(FmuSlave):
     _STATE_CALLS = ("getFMUState", "setFMUState", "freeFMUState", "serializeFMUState", "deserializeFMUState")
     _SETTERS = {"Float64": ("setFloat64", float), "Int32": ("setInt32", int), "Boolean": ("setBoolean", bool)}
 
+    def _reset(self, start_time, stop_time) -> bool:
+        return False        # FMI 3.0 instances are not reused: a new one every run
+
     def instantiate(self, start_time, stop_time, callbacks=None):
         from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+
+        if self.reuse:
+            self._messages.clear()
+            self._free_instance()
 
         def log_message(env, status, category, message):
             self._messages.append((status, message.decode(errors="replace") if message else ""))

@@ -7,6 +7,7 @@ plots are drawn by the analysis layer.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import platform
@@ -44,7 +45,9 @@ def system_for(sc: Scenario, fmu_dir="fmus") -> System:
     return system
 
 
-def stop_time_for(sc: Scenario, system: System) -> float:
+def stop_time_for(sc: Scenario, system: System, ports: dict | None = None) -> float:
+    """The scenario's stop time, or its engine cycles at the lift profile's speed (``ports``:
+    the components' :func:`~camless_fmu.cosim.system.fmu_ports`, when already read)."""
     if sc.stop_time is not None:
         return sc.stop_time
     rpm = None
@@ -54,7 +57,8 @@ def stop_time_for(sc: Scenario, system: System) -> float:
         if rpm is None:
             from camless_fmu.cosim.system import fmu_ports
 
-            rpm = float(fmu_ports(lift.source)["parameters"]["rpm"][2])
+            lift_ports = ports["lift"] if ports and "lift" in ports else fmu_ports(lift.source)
+            rpm = float(lift_ports["parameters"]["rpm"][2])
     except Exception:  # noqa: BLE001 - a system without the lift profile
         pass
     cycles = sc.cycles if sc.cycles is not None else 1.0
@@ -80,21 +84,34 @@ def _recordable(master: Master, names, strict: bool) -> list:
     return out
 
 
+def _slaves(system: System, reuse: bool):
+    """The FMU instances of a run: this process's kept ones (reset, the same results as new ones;
+    :mod:`camless_fmu.cosim.pool`), or, with ``reuse=False``, new ones freed after the run."""
+    if reuse:
+        from camless_fmu.cosim.pool import process_pool
+
+        return process_pool().borrow(system)
+    return contextlib.nullcontext(None)
+
+
 def simulate_system(system: System, step=20e-6, scheme="gauss-seidel", stop_time=None, cycles=1.0,
-                    record=None, order=None, raise_on_error=True) -> Result:
-    """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles."""
+                    record=None, order=None, raise_on_error=True, reuse=True, ports=None) -> Result:
+    """Run a system with the master; ``stop_time`` defaults to ``cycles`` engine cycles.
+    ``reuse``: on this process's kept FMU instances (see :func:`_slaves`); ``ports``: the
+    components' ports when already read."""
     from camless_fmu.studies.scenario import DEFAULT_RECORD, Scenario
 
     sc = Scenario(name="adhoc", step=step, scheme=scheme, cycles=cycles, stop_time=stop_time)
-    stop = stop_time_for(sc, system)
-    master = Master.from_system(system, step=step, scheme=scheme, order=order)
-    rec = _recordable(master, record or DEFAULT_RECORD, strict=bool(record))
-    try:
-        return master.run(stop, record=rec)
-    except CoSimulationError as e:
-        if raise_on_error:
-            raise
-        return e.result
+    stop = stop_time_for(sc, system, ports)
+    with _slaves(system, reuse) as slaves:
+        master = Master.from_system(system, step=step, scheme=scheme, order=order, slaves=slaves)
+        rec = _recordable(master, record or DEFAULT_RECORD, strict=bool(record))
+        try:
+            return master.run(stop, record=rec)
+        except CoSimulationError as e:
+            if raise_on_error:
+                raise
+            return e.result
 
 
 @dataclass
@@ -114,12 +131,13 @@ def versions() -> dict:
 
 
 def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, write=True,
-                 overrides=None, engine="master") -> RunOutput:
+                 overrides=None, engine="master", reuse=True) -> RunOutput:
     """Run a scenario (a :class:`Scenario` or a path); write its result folder under ``out_dir``.
 
     A run that fails or is interrupted still writes what it computed, with ``status`` in the
     metadata set to 'failed' or 'interrupted' (and a file ``INCOMPLETE``); a failure is then
-    raised again.
+    raised again. ``reuse``: on this process's kept FMU instances (the same results as new ones;
+    ``False``: new instances, freed after the run).
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     system = system_for(sc, fmu_dir)
@@ -127,8 +145,13 @@ def run_scenario(scenario, out_dir="results", fmu_dir="fmus", progress=False, wr
         comp, pname = key.split(".", 1)
         system.component(comp).parameters[pname] = value
     ports = validate_system(system)
-    stop = stop_time_for(sc, system)
-    master = Master.from_system(system, step=sc.step, scheme=sc.scheme, order=sc.order)
+    stop = stop_time_for(sc, system, ports)
+    with _slaves(system, reuse and engine == "master") as slaves:
+        return _run_scenario(sc, system, ports, stop, slaves, out_dir, progress, write, engine)
+
+
+def _run_scenario(sc, system, ports, stop, slaves, out_dir, progress, write, engine) -> RunOutput:
+    master = Master.from_system(system, step=sc.step, scheme=sc.scheme, order=sc.order, slaves=slaves)
     record = _recordable(master, sc.record, strict=sc.record != DEFAULT_RECORD)
     folder = new_result_folder(out_dir, sc.name) if write else None
     meta = dict(scenario=sc.as_dict(), status="running", started=_time.strftime("%Y-%m-%dT%H:%M:%S"),
