@@ -193,24 +193,32 @@ def cmd_export_ssp(a):
     return 0
 
 
+def _interrupted(out) -> int:
+    print(f"interrupted: the points finished so far are in {Path(out) / 'points.jsonl'}; "
+          "the same command with --resume computes the others", file=sys.stderr)
+    return 130
+
+
 def cmd_sweep(a):
     from camless_fmu.analysis.plots import plot_sweep
-    from camless_fmu.studies.sweep import parse_grid, run_sweep
+    from camless_fmu.studies.sweep import parse_grid, run_sweep, throughput_line
 
     grid = parse_grid(a.grid)
-    rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
-                     progress=not a.no_progress, verbose=a.verbose, cycles=a.cycles, scheme=a.scheme,
-                     controller=a.controller)
+    try:
+        rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
+                         progress=not a.no_progress, verbose=a.verbose, resume=a.resume, batch=a.batch,
+                         cycles=a.cycles, scheme=a.scheme, controller=a.controller)
+    except KeyboardInterrupt:
+        return _interrupted(a.out)
     plot_sweep(rows, list(grid), a.out)
     failed = [r for r in rows if r.get("status") != "complete"]
     tp = getattr(run_sweep, "last_throughput", None) or {}
     print(f"{len(rows)} points, {len(failed)} failed; table {Path(a.out) / 'sweep.csv'}")
-    if tp.get("cycles_per_second_per_worker"):
-        print(f"{tp['workers']} workers: {tp['cycles_per_second_per_worker']:.2f} engine cycles per second per worker, "
-              f"{tp['wall_time']:.1f} s for the points after {tp['startup_time']:.1f} s to start the cluster "
-              "and ship the FMUs")
+    line = throughput_line(tp)
+    if line:
+        print(line)
     for r in failed:
-        print(f"  failed: {r}")
+        print(f"  failed: {', '.join(f'{k}={r[k]}' for k in grid)}: {r.get('error')}")
     return 0
 
 
@@ -296,14 +304,18 @@ def build_parser():
     sw.add_argument("grid", nargs="+", metavar="COMPONENT.PARAM=V1,V2,...|A:B:Nlog",
                     help="e.g. lift.rpm=6000,7000,8000 controller.eta_outer=1e3:1e5:5log")
     sw.add_argument("--out", default="results/sweep")
-    sw.add_argument("--fmus", default="fmus")
-    sw.add_argument("--workers", type=int, default=2)
-    sw.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
     sw.add_argument("--cycles", type=float, default=1.0)
-    sw.add_argument("--scheme", choices=SCHEMES, default="gauss-seidel")
     sw.add_argument("--controller", default="CascadeController")
-    sw.add_argument("--no-progress", action="store_true")
-    sw.set_defaults(func=cmd_sweep)
+    for q, func in ((sw, cmd_sweep),):
+        q.add_argument("--scheme", choices=SCHEMES, default="gauss-seidel")
+        q.add_argument("--fmus", default="fmus")
+        q.add_argument("--workers", type=int, default=2)
+        q.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
+        q.add_argument("--no-progress", action="store_true")
+        q.add_argument("--resume", action="store_true",
+                       help="go on with a stopped run in --out: only the points it did not finish are computed")
+        q.add_argument("--batch", type=int, help="points per task (default: from the points and workers)")
+        q.set_defaults(func=func)
     rp = sub.add_parser("report", help="measure the paper's figures and claims (writes docs/results/)")
     rp.add_argument("name", choices=[*REPORT_NAMES, "all"])
     rp.add_argument("--out", default="docs/results")

@@ -1,30 +1,35 @@
-"""Parameter sweeps on Dask: every grid point a full co-simulation in a worker process.
+"""Parameter sweeps on Dask: every point a full co-simulation in a worker process.
 
 The FMUs travel to the workers as bytes (broadcast once), are unpacked once per worker into a
 cache keyed by their content hash, and each worker is checked to run the same camless-fmu,
 pythonfmu and fmpy as the client: a worker on another machine needs neither a shared file
-system nor the project's FMU folder.
+system nor the project's FMU folder. Each worker loads and instantiates the FMUs once, before
+the points start, and keeps its instances from point to point (reset between points, the results
+of new instances to the bit: :mod:`camless_fmu.studies.sweep_points`).
 
 A grid is a dict ``{"component.parameter": [values...]}``; the sweep runs the cartesian product
 on a ``dask.distributed`` cluster (a local cluster of worker *processes* by default: pythonfmu
 FMUs share one interpreter and its lock, so threads would not run in parallel; or an existing
-scheduler given by its address). A point that fails is reported with its error and does not stop
-the sweep. Results: one table (``sweep.csv``) and ``sweep.json``; the plots of the error against
-each swept quantity are drawn from the rows by :func:`camless_fmu.analysis.plots.plot_sweep`.
+scheduler given by its address), a few points per task, a bounded number of tasks in flight. A
+point that fails is a row with its error and does not stop the sweep. Every point is written to
+disk as it finishes, and a stopped sweep is resumed where it stopped
+(:mod:`camless_fmu.studies.sweep_store`). Results: one table (``sweep.csv``) and ``sweep.json``;
+the plots of the error against each swept quantity are drawn from the rows by
+:func:`camless_fmu.analysis.plots.plot_sweep`.
 """
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import itertools
 import json
-import os
-import tempfile
 import time as _time
 from pathlib import Path
 
-__all__ = ["run_point", "run_points", "run_sweep", "parse_grid", "fmu_bundle", "SweepError"]
+from camless_fmu.studies.sweep_points import COLUMNS, run_point, run_shipped_point, worker_fmu_dir
+
+__all__ = ["run_point", "run_points", "run_sweep", "parse_grid", "fmu_bundle", "SweepError", "COLUMNS",
+           "run_shipped_point", "worker_fmu_dir", "throughput_line"]
 
 
 class SweepError(RuntimeError):
@@ -42,25 +47,6 @@ def fmu_bundle(fmu_dir) -> tuple[dict, str]:
     return blobs, h.hexdigest()
 
 
-def worker_fmu_dir(blobs: dict, digest: str, root=None) -> Path:
-    """The bundle unpacked on this worker, once: ``<tmp>/camless-fmu-cache/<digest>/``."""
-    folder = Path(root or tempfile.gettempdir()) / "camless-fmu-cache" / digest
-    if (folder / ".complete").exists():
-        return folder
-    part = folder.with_name(f"{digest}.{os.getpid()}.part")
-    part.mkdir(parents=True, exist_ok=True)
-    for name, data in blobs.items():
-        (part / name).write_bytes(data)
-    (part / ".complete").write_text(digest)
-    try:
-        part.rename(folder)
-    except OSError:      # another process of this worker machine was first: use its copy
-        import shutil
-
-        shutil.rmtree(part, ignore_errors=True)
-    return folder
-
-
 def versions() -> dict:
     """What a sweep needs to be the same on every worker."""
     import fmpy
@@ -69,14 +55,6 @@ def versions() -> dict:
     import camless_fmu
 
     return {"camless-fmu": camless_fmu.__version__, "pythonfmu": pythonfmu.__version__, "fmpy": fmpy.__version__}
-
-
-def run_shipped_point(point: dict, blobs: dict, digest: str, **kw) -> dict:
-    """:func:`run_point` on the shipped FMUs (unpacked once per worker)."""
-    return run_point(point, str(worker_fmu_dir(blobs, digest)), **kw)
-
-COLUMNS = ["max_position_error", "max_position_error_rel", "seating_velocity", "landed", "residual_lift", "max_velocity_error",
-           "V_in_min", "V_in_max", "drive_at_extreme_time"]
 
 
 def parse_grid(items) -> dict:
@@ -113,31 +91,6 @@ def _num(v):
         return float(v)
 
 
-def run_point(point: dict, fmu_dir: str, base: dict | None = None, cycles: float = 1.0, step: float = 20e-6,
-              scheme: str = "gauss-seidel", controller: str = "CascadeController") -> dict:
-    """One grid point: build the system, run it, return its metrics (or its error)."""
-    from camless_fmu.studies.runner import metrics, simulate_system
-    from camless_fmu.cosim.system import default_system
-
-    row = dict(point)
-    t0 = _time.perf_counter()
-    try:
-        system = default_system(fmu_dir, controller=controller)
-        for key, value in {**(base or {}), **point}.items():
-            comp, name = key.split(".", 1)
-            system.component(comp).parameters[name] = value
-        res = simulate_system(system, step=step, scheme=scheme, cycles=cycles, raise_on_error=False)
-        m = metrics(res)
-        row.update({k: m.get(k) for k in COLUMNS})
-        row["status"] = res.status
-        row["error"] = res.message if res.status != "complete" else ""
-    except Exception as e:  # noqa: BLE001 - a failed point is a row, not the end of the sweep
-        row.update({k: None for k in COLUMNS})
-        row["status"], row["error"] = "failed", f"{type(e).__name__}: {e}"
-    row["wall_time"] = _time.perf_counter() - t0
-    return row
-
-
 def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
               progress: bool = True, **kw) -> list:
     """Run the grid on Dask; write ``sweep.csv`` and ``sweep.json`` into ``out_dir``."""
@@ -163,82 +116,148 @@ def _quiet_cluster_logs():
     return saved
 
 
+def _batch_size(n: int, workers: int) -> int:
+    """Points per task: tasks enough to keep every worker busy to the end and the table streamed
+    often, few enough that the scheduler's cost per task stays small against the points'."""
+    return max(1, min(8, n // (8 * max(workers, 1))))
+
+
 def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
-               progress: bool = True, verbose: bool = False, bundle=None, **kw) -> list:
+               progress: bool = True, verbose: bool = False, bundle=None, resume: bool = False,
+               batch: int | None = None, **kw) -> list:
     """Run a list of points (``{"component.parameter": value}`` each, e.g. plants drawn at
-    random) on Dask; rows in the order of ``points``, written to ``sweep.csv`` and ``sweep.json``.
-    The cluster's own log is shown only with ``verbose`` (its warnings and errors always).
-    ``bundle`` (``fmu_bundle(...)``) gives the FMUs as bytes instead of ``fmu_dir``."""
+    random) on Dask; rows in the order of ``points``.
+
+    Each point is written to ``out_dir/points.jsonl`` as it finishes, and ``sweep.csv`` and
+    ``sweep.json`` at the end (:class:`~camless_fmu.studies.sweep_store.SweepStore`; also when the
+    sweep is stopped, with a file ``INCOMPLETE``). ``resume``: keep the points a stopped sweep
+    of the same points, settings and FMUs finished in ``out_dir``, and compute the others only.
+    ``batch``: points per task (default: :func:`_batch_size`). The cluster's own log is shown only
+    with ``verbose`` (its warnings and errors always). ``bundle`` (``fmu_bundle(...)``) gives the
+    FMUs as bytes instead of ``fmu_dir``. ``kw``: the settings of every point
+    (:func:`~camless_fmu.studies.sweep_points.run_point`)."""
     import logging
 
     from dask.distributed import Client, LocalCluster, as_completed
 
-    saved = {} if verbose else _quiet_cluster_logs()
-    t_start = _time.perf_counter()
-
     from camless_fmu.fmi.build import ensure_fmus
+    from camless_fmu.studies.sweep_points import run_shipped_points, warm_up
+    from camless_fmu.studies.sweep_store import StoreMismatch, SweepStore
 
+    t_start = _time.perf_counter()
     if bundle is None:
         fmu_dir = str(Path(fmu_dir).resolve())
         ensure_fmus(fmu_dir)
         bundle = fmu_bundle(fmu_dir)
     blobs, digest = bundle
-    keys = list(dict.fromkeys(k for p in points for k in p))
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    cluster = None
-    if scheduler:
-        client = Client(scheduler)
-    else:
-        from camless_fmu.studies import worker_path
-
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.INFO if verbose else logging.WARNING,
-                               preload=[worker_path.__file__])
-        client = Client(cluster)
-    rows = [None] * len(points)
+    store = SweepStore(out_dir, points, settings=kw, fmu_bundle=digest)
     try:
-        n_workers = check_workers(client)
-        shipped = client.scatter(blobs, broadcast=True)
+        done = store.open(resume)
+    except StoreMismatch as e:
+        raise SweepError(str(e)) from None
+    rows = [done.get(i) for i in range(len(points))]
+    todo = [i for i in range(len(points)) if rows[i] is None]
+    saved = {} if verbose else _quiet_cluster_logs()
+    cluster = client = None
+    n_workers, t0, computed = 0, None, []
+    try:
+        if todo:
+            if scheduler:
+                client = Client(scheduler)
+            else:
+                from camless_fmu.studies import worker_path
+
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None,
+                                       silence_logs=logging.INFO if verbose else logging.WARNING,
+                                       preload=[worker_path.__file__])
+                client = Client(cluster)
+            n_workers = check_workers(client)
+            shipped = client.scatter(blobs, broadcast=True)
+            # every worker unpacks and instantiates the FMUs before the clock of the points starts
+            client.gather([client.submit(warm_up, shipped, digest, workers=[w], allow_other_workers=False,
+                                         pure=False, **kw) for w in client.scheduler_info()["workers"]])
         t0 = _time.perf_counter()
-        futures = {client.submit(run_shipped_point, p, shipped, digest, pure=False, **kw): i
-                   for i, p in enumerate(points)}
         bar = None
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=len(futures), unit="point")
-        for fut in as_completed(futures):
-            i = futures[fut]
+            bar = tqdm(total=len(points), initial=len(points) - len(todo), unit="point", dynamic_ncols=True,
+                       bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_noinv_fmt}]")
+        size = batch or _batch_size(len(todo), n_workers)
+        batches = iter([todo[j:j + size] for j in range(0, len(todo), size)])
+        pending, running = {}, as_completed([]) if todo else ()
+
+        def submit_next():
+            b = next(batches, None)
+            if b is not None:
+                fut = client.submit(run_shipped_points, [(i, points[i]) for i in b], shipped, digest,
+                                    pure=False, **kw)
+                pending[fut] = b
+                running.add(fut)
+
+        for _ in range(2 * max(n_workers, 1)):    # one task running and one waiting per worker
+            submit_next()
+        for fut in running:
+            b = pending.pop(fut)
             try:
-                rows[i] = fut.result()
-            except Exception as e:  # noqa: BLE001 - a lost worker: report the point, go on
-                rows[i] = {**points[i], "status": "failed", "error": f"{type(e).__name__}: {e}"}
+                got = fut.result()
+            except Exception as e:  # noqa: BLE001 - a lost worker: report its points, go on
+                got = [(i, {**points[i], "status": "failed", "error": f"{type(e).__name__}: {e}"}) for i in b]
+            for i, row in got:
+                rows[i] = store.add(i, row)
+                computed.append(rows[i])
             if bar is not None:
-                bar.update(1)
+                bar.update(len(got))
+            submit_next()
         if bar is not None:
             bar.close()
     finally:
-        client.close()
+        wall = _time.perf_counter() - t0 if t0 is not None else 0.0
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
         for name, level in saved.items():
             logging.getLogger(name).setLevel(level)
-    wall = _time.perf_counter() - t0
-    cycles = float(kw.get("cycles", 1.0))
-    done = sum(1 for r in rows if r and r.get("status") == "complete")
-    throughput = dict(workers=n_workers, points=len(points), startup_time=t0 - t_start, wall_time=wall,
-                      cycles_per_second_per_worker=done * cycles / wall / max(n_workers, 1) if wall > 0 else None,
-                      point_time_mean=float(sum(r.get("wall_time") or 0.0 for r in rows if r) / max(len(rows), 1)))
-    cols = keys + COLUMNS + ["status", "error", "wall_time"]
-    with open(out / "sweep.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
-    (out / "sweep.json").write_text(json.dumps(dict(wall_time=wall, workers=n_workers, throughput=throughput,
-                                                    fmu_bundle=digest, rows=rows), indent=2, default=str))
-    run_points.last_throughput = throughput
+        throughput = _throughput(computed, len(points), n_workers, (t0 or t_start) - t_start, wall,
+                                 float(kw.get("cycles", 1.0)))
+        run_points.last_throughput = throughput
+        store.finish(rows, dict(wall_time=wall, workers=n_workers, throughput=throughput))
     return rows
+
+
+def _throughput(computed: list, n_points: int, workers: int, startup: float, wall: float, cycles: float) -> dict:
+    """What the points of this run cost: engine cycles per second per worker (of the points that
+    completed), points per second, and per point on a worker its time and its stepping loop."""
+    ok = [r for r in computed if r.get("status") == "complete"]
+    mean = lambda xs: float(sum(xs) / len(xs)) if xs else None  # noqa: E731
+    per_worker = wall * workers / len(computed) if computed and wall > 0 else None
+    loop = mean([r["loop_time"] for r in ok if r.get("loop_time")])
+    return dict(workers=workers, points=n_points, computed=len(computed), resumed=n_points - len(computed),
+                startup_time=startup, wall_time=wall,
+                cycles_per_second_per_worker=len(ok) * cycles / wall / workers if wall > 0 and workers else None,
+                points_per_second=len(computed) / wall if wall > 0 else None,
+                point_time_mean=mean([r.get("wall_time") or 0.0 for r in computed]),
+                point_time_per_worker=per_worker, loop_time_mean=loop,
+                per_point_over_loop=per_worker / loop if per_worker and loop else None)
+
+
+def throughput_line(tp: dict) -> str | None:
+    """The sweep's throughput: engine cycles per second per worker, points per second, start-up;
+    per point and worker its time against its stepping loop (the cost of one co-simulation)."""
+    if not tp.get("cycles_per_second_per_worker"):
+        return None
+    line = (f"{tp['workers']} workers: {tp['cycles_per_second_per_worker']:.2f} engine cycles per second per worker, "
+            f"{tp['points_per_second']:.2f} points per second ({tp['computed']} points in {tp['wall_time']:.1f} s "
+            f"after {tp['startup_time']:.1f} s to start the cluster, ship the FMUs and instantiate them on every worker")
+    if tp.get("resumed"):
+        line += f"; {tp['resumed']} points kept from the stopped run"
+    line += ")"
+    if tp.get("per_point_over_loop"):
+        line += (f"; a point takes {1e3 * tp['point_time_per_worker']:.1f} ms of a worker, "
+                 f"{tp['per_point_over_loop']:.2f}x its stepping loop ({1e3 * tp['loop_time_mean']:.1f} ms)")
+    return line
 
 
 def check_workers(client, mine: dict | None = None) -> int:
