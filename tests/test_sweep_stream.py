@@ -1,6 +1,8 @@
 """Large sweeps: points streamed to disk as they finish, a stopped sweep resumed where it stopped
-(only the missing points computed, the table of an uninterrupted sweep), the throughput line."""
+(only the missing points computed, the table of an uninterrupted sweep), the throughput line and
+the Monte-Carlo command."""
 
+import csv
 import json
 import os
 import shutil
@@ -92,3 +94,21 @@ def test_a_killed_sweep_resumed_from_the_command_line(fmu_dir, tmp_path, capsys)
     assert (out / "sweep.csv").read_bytes() == (tmp_path / "whole" / "sweep.csv").read_bytes()
     assert not (out / "INCOMPLETE").exists()
     shutil.rmtree(tmp, ignore_errors=True)
+
+
+@pytest.mark.slow
+def test_monte_carlo_command(fmu_dir, tmp_path, capsys):
+    from camless_fmu.analysis.robustness import draw_plants
+    from camless_fmu.cli import main
+
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "--plants", "4", "--seed", "5", "--out", str(out), "--fmus", str(fmu_dir),
+                 "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "| gauss-seidel | 4 |" in printed and "engine cycles per second per worker" in printed
+    summary = json.loads((out / "montecarlo.json").read_text())
+    assert summary["n"] == 4 and summary["failed"] == 0 and summary["error_p95"] < 3.0
+    with open(out / "sweep.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [float(r["hydraulic.C_d"]) for r in table] == [p["hydraulic.C_d"] for p in draw_plants(4, seed=5)]
+    assert (out / "montecarlo.png").stat().st_size > 0

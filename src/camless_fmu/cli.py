@@ -222,6 +222,25 @@ def cmd_sweep(a):
     return 0
 
 
+def cmd_montecarlo(a):
+    from camless_fmu.analysis.robustness import run_monte_carlo
+    from camless_fmu.studies.sweep import throughput_line
+
+    try:
+        summary = run_monte_carlo(a.plants, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
+                                  scheme=a.scheme, seed=a.seed, resume=a.resume, progress=not a.no_progress,
+                                  verbose=a.verbose, batch=a.batch)
+    except KeyboardInterrupt:
+        return _interrupted(a.out)
+    print(summary["table"], end="")
+    print(f"table {Path(a.out) / 'sweep.csv'}, statistics {Path(a.out) / 'montecarlo.json'}, "
+          f"plot {Path(a.out) / 'montecarlo.png'}")
+    line = throughput_line(summary["throughput"])
+    if line:
+        print(line)
+    return 0
+
+
 def cmd_report(a):
     from camless_fmu.analysis.reports import run_report
 
@@ -306,7 +325,11 @@ def build_parser():
     sw.add_argument("--out", default="results/sweep")
     sw.add_argument("--cycles", type=float, default=1.0)
     sw.add_argument("--controller", default="CascadeController")
-    for q, func in ((sw, cmd_sweep),):
+    mc = sub.add_parser("montecarlo", help="plants drawn at random from the robustness report's ranges, on Dask")
+    mc.add_argument("--plants", type=int, default=10000)
+    mc.add_argument("--seed", type=int, default=2026)
+    mc.add_argument("--out", default="results/montecarlo")
+    for q, func in ((sw, cmd_sweep), (mc, cmd_montecarlo)):
         q.add_argument("--scheme", choices=SCHEMES, default="gauss-seidel")
         q.add_argument("--fmus", default="fmus")
         q.add_argument("--workers", type=int, default=2)

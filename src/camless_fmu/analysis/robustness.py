@@ -33,7 +33,8 @@ from camless_fmu.studies.scenario import SCENARIO_DIR, load_scenario  # noqa: E4
 from camless_fmu.physics.params import (HydraulicParams, PiezoElectricalParams,  # noqa: E402
                                         ServoValveParams)
 
-__all__ = ["PARAMETERS", "ACCEPTANCE", "report_robustness", "nominal_value", "draw_plants"]
+__all__ = ["PARAMETERS", "ACCEPTANCE", "report_robustness", "nominal_value", "draw_plants", "plant_statistics",
+           "run_monte_carlo"]
 
 #: (parameter, what moves it in an engine, lowest and highest factor on the nominal value that
 #: an engine gives it: the Monte-Carlo draws every factor uniformly from that range). The sweep
@@ -152,41 +153,48 @@ def _sweep(fmu_dir) -> tuple[str, dict]:
     return text, data
 
 
-def _monte_carlo(fmu_dir, out: Path, n: int, workers: int) -> tuple[str, dict]:
-    from camless_fmu.studies.sweep import run_points
+def plant_statistics(plants: list, rows: list) -> dict:
+    """The distribution of the figures over plants (rows of :func:`~camless_fmu.studies.sweep.run_points`,
+    in the order of ``plants``): error and landing percentiles (order statistics), failed and not
+    landed plants, plants whose drive sat at a voltage limit for more than 0.1 ms, the worst plant."""
+    n = len(plants)
+    err = np.array([np.nan if r.get("max_position_error_rel") is None else r["max_position_error_rel"]
+                    for r in rows]) * 100
+    land = np.array([np.nan if not r.get("landed") or r.get("seating_velocity") is None
+                     else r["seating_velocity"] for r in rows])
+    failed = int(sum(r.get("status") != "complete" for r in rows))
+    # plants whose drive sat at a voltage limit for more than 0.1 ms: the event asks more
+    # stroke (or flow) than the stack's 150 V give, whatever the law
+    sat = np.array([(r.get("drive_at_extreme_time") or 0.0) > 1e-4 for r in rows])
+    not_landed = int(sum(not r.get("landed") for r in rows))
+    # a valve not landed counts as the worst landing, not as a missing one
+    land = np.where(np.array([bool(r.get("landed")) for r in rows]), land, np.inf)
+    e_ok, l_ok = err[np.isfinite(err)], land[~np.isnan(land)]
+    e_free = err[np.isfinite(err) & ~sat]
+    pct = lambda a, q: float(np.percentile(a, q, method="inverted_cdf"))  # noqa: E731 - an order statistic
+    stats = dict(n=n, failed=failed, not_landed=not_landed,
+                 error_p50=pct(e_ok, 50), error_p95=pct(e_ok, 95), error_max=float(e_ok.max()),
+                 landing_p50=pct(l_ok, 50), landing_p95=pct(l_ok, 95), landing_max=float(l_ok.max()),
+                 saturated=int(sat.sum()), error_p95_unsaturated=pct(e_free, 95),
+                 errors=[x if np.isfinite(x) else None for x in err.tolist()],
+                 landings=[x if np.isfinite(x) else None for x in land.tolist()])
+    worst = int(np.nanargmax(err))
+    stats["worst_plant"] = plants[worst]
+    return stats
 
-    plants = draw_plants(n)
-    data, rows = {}, []
-    for scheme in ("gauss-seidel", "jacobi"):
-        res = run_points(plants, out / f"montecarlo-{scheme}", fmu_dir, workers=workers, progress=False,
-                         scheme=scheme)
-        err = np.array([np.nan if r.get("max_position_error_rel") is None else r["max_position_error_rel"]
-                        for r in res]) * 100
-        land = np.array([np.nan if not r.get("landed") or r.get("seating_velocity") is None
-                         else r["seating_velocity"] for r in res])
-        failed = int(sum(r.get("status") != "complete" for r in res))
-        # plants whose drive sat at a voltage limit for more than 0.1 ms: the event asks more
-        # stroke (or flow) than the stack's 150 V give, whatever the law
-        sat = np.array([(r.get("drive_at_extreme_time") or 0.0) > 1e-4 for r in res])
-        not_landed = int(sum(not r.get("landed") for r in res))
-        # a valve not landed counts as the worst landing, not as a missing one
-        land = np.where(np.array([bool(r.get("landed")) for r in res]), land, np.inf)
-        e_ok, l_ok = err[np.isfinite(err)], land[~np.isnan(land)]
-        e_free = err[np.isfinite(err) & ~sat]
-        pct = lambda a, q: float(np.percentile(a, q, method="inverted_cdf"))  # noqa: E731 - an order statistic
-        stats = dict(n=n, failed=failed, not_landed=not_landed,
-                     error_p50=pct(e_ok, 50), error_p95=pct(e_ok, 95), error_max=float(e_ok.max()),
-                     landing_p50=pct(l_ok, 50), landing_p95=pct(l_ok, 95), landing_max=float(l_ok.max()),
-                     saturated=int(sat.sum()), error_p95_unsaturated=pct(e_free, 95),
-                     errors=[x if np.isfinite(x) else None for x in err.tolist()],
-                     landings=[x if np.isfinite(x) else None for x in land.tolist()])
-        worst = int(np.nanargmax(err))
-        stats["worst_plant"] = plants[worst]
-        data[scheme] = stats
-        rows.append([scheme, n, f"{stats['error_p50']:.2f}", f"{stats['error_p95']:.2f}", f"{stats['error_max']:.2f}",
-                     *(f"{v:.3f}" if np.isfinite(v) else "not landed"
-                       for v in (stats["landing_p50"], stats["landing_p95"], stats["landing_max"])),
-                     failed, not_landed, stats["saturated"], f"{stats['error_p95_unsaturated']:.2f}"])
+
+def _plant_row(scheme: str, stats: dict) -> list:
+    return [scheme, stats["n"], f"{stats['error_p50']:.2f}", f"{stats['error_p95']:.2f}", f"{stats['error_max']:.2f}",
+            *(f"{v:.3f}" if np.isfinite(v) else "not landed"
+              for v in (stats["landing_p50"], stats["landing_p95"], stats["landing_max"])),
+            stats["failed"], stats["not_landed"], stats["saturated"], f"{stats['error_p95_unsaturated']:.2f}"]
+
+
+PLANT_HEADER = ["scheme", "plants", "error p50 [%]", "p95 [%]", "max [%]", "landing p50 [m/s]", "p95",
+                "max", "failed", "not landed", "drive at a limit > 0.1 ms", "error p95 of the others [%]"]
+
+
+def _plot_plants(data: dict, n: int, path: Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     for scheme, st in data.items():
         e = np.array([x for x in st["errors"] if x is not None])
@@ -201,11 +209,44 @@ def _monte_carlo(fmu_dir, out: Path, n: int, workers: int) -> tuple[str, dict]:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{n} plants, every parameter drawn from its range at once; controller at its defaults")
     fig.tight_layout()
-    fig.savefig(out / "robustness_montecarlo.png", dpi=100)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
-    text = _table(["scheme", "plants", "error p50 [%]", "p95 [%]", "max [%]", "landing p50 [m/s]", "p95",
-                   "max", "failed", "not landed", "drive at a limit > 0.1 ms", "error p95 of the others [%]"], rows)
-    return text, data
+    return path
+
+
+def _monte_carlo(fmu_dir, out: Path, n: int, workers: int) -> tuple[str, dict]:
+    from camless_fmu.studies.sweep import run_points
+
+    plants = draw_plants(n)
+    data, rows = {}, []
+    for scheme in ("gauss-seidel", "jacobi"):
+        res = run_points(plants, out / f"montecarlo-{scheme}", fmu_dir, workers=workers, progress=False,
+                         scheme=scheme)
+        data[scheme] = plant_statistics(plants, res)
+        rows.append(_plant_row(scheme, data[scheme]))
+    _plot_plants(data, n, out / "robustness_montecarlo.png")
+    return _table(PLANT_HEADER, rows), data
+
+
+def run_monte_carlo(n: int, out, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
+                    scheme: str = "gauss-seidel", seed: int = 2026, resume: bool = False,
+                    progress: bool = True, **kw) -> dict:
+    """``n`` plants of :func:`draw_plants` (the robustness report's distribution) in one scheme on
+    Dask (``camless-fmu montecarlo``): the table and ``points.jsonl`` of the sweep in ``out``
+    (``resume``: go on with a stopped run), ``montecarlo.json`` (:func:`plant_statistics`, the
+    throughput) and ``montecarlo.png``; returns the statistics and the throughput."""
+    from camless_fmu.studies.sweep import run_points
+
+    out = Path(out)
+    plants = draw_plants(n, seed=seed)
+    rows = run_points(plants, out, fmu_dir, workers=workers, scheduler=scheduler, progress=progress,
+                      resume=resume, scheme=scheme, **kw)
+    stats = plant_statistics(plants, rows)
+    summary = dict(plants=n, seed=seed, scheme=scheme, throughput=run_points.last_throughput,
+                   table=_table(PLANT_HEADER, [_plant_row(scheme, stats)]), **stats)
+    (out / "montecarlo.json").write_text(json.dumps(summary, indent=2, default=str))
+    _plot_plants({scheme: stats}, n, out / "montecarlo.png")
+    return summary
 
 
 def _cycle_to_cycle(fmu_dir) -> tuple[str, dict]:
