@@ -159,12 +159,16 @@ class Master:
                 s.set_parameters(self.parameters[s.name])
             s.enter_init()
         buf = {name: list(self.by_name[name].get_outputs()) for name in self.init_order}
+        last = {}       # the inputs each FMU was last given: values it already has are not set again
         for _ in range(len(self.slaves) + 1 if self.propagate_init else 0):
             changed = False
             for name in self.init_order:
                 s = self.by_name[name]
                 if self._in[name]:
-                    s.set_inputs(self._inputs_for(name, buf))
+                    u = self._inputs_for(name, buf)
+                    if u != last.get(name):
+                        s.set_inputs(u)
+                        last[name] = u
                 new = list(s.get_outputs())
                 changed = changed or new != buf[name]
                 buf[name] = new
