@@ -26,6 +26,11 @@ from camless_fmu.physics.params import ParameterError
 __all__ = ["SpecSlaveCore", "hold_script_namespace"]
 
 
+#: the variables of each model description read, by path, time and size: ``fmi2Reset`` builds an
+#: instance's slave anew (and checks again) while the file stays what it was
+_MD_VARIABLES: dict = {}
+
+
 def hold_script_namespace(namespace: dict) -> None:
     """Take one reference to an FMU script's module namespace; call it at the script's top level.
 
@@ -104,18 +109,24 @@ class SpecSlaveCore:
         if not resources:
             return
         md = Path(resources).parent / "modelDescription.xml"
-        if not md.exists():
-            return
         try:
-            root = ElementTree.parse(md).getroot()
-            mv = root.find("ModelVariables")
-            names = [(int(v.get("valueReference")), v.get("name")) for v in mv
-                     if v.get("causality") != "independent"]
-        except Exception as e:  # noqa: BLE001
-            self._error(f"cannot read {md}: {e}")
+            st = md.stat()
+        except OSError:
             return
+        key = (str(md), st.st_mtime_ns, st.st_size)
+        names = _MD_VARIABLES.get(key)
+        if names is None:
+            try:
+                root = ElementTree.parse(md).getroot()
+                mv = root.find("ModelVariables")
+                names = sorted((int(v.get("valueReference")), v.get("name")) for v in mv
+                               if v.get("causality") != "independent")
+            except Exception as e:  # noqa: BLE001
+                self._error(f"cannot read {md}: {e}")
+                return
+            _MD_VARIABLES[key] = names
         mine = list(enumerate(v["name"] for v in self._vars))
-        if sorted(names) != mine:
+        if names != mine:
             self._error(f"{type(self).spec.model_name}: the camless_fmu code loaded in this process "
                         f"({__version__}) does not match the variables of this FMU's modelDescription.xml; "
                         "rebuild the FMU or load it in a process without another camless_fmu")
