@@ -4,20 +4,21 @@
 values, state); :class:`FmuSlave` implements it on fmpy's ``FMU2Slave`` with raw ctypes calls on
 preallocated value-reference and value arrays. The tests step the master with small Python
 stand-ins of the same interface.
+
+An :class:`FmuSlave` made with ``reuse=True`` keeps its instance between runs: ``free`` leaves it
+alive, and the next ``instantiate`` calls ``fmi2Reset`` and ``fmi2SetupExperiment`` on it instead
+of loading the FMU again; an instance that failed fatally or refuses the reset is freed and a new
+one made (:class:`camless_fmu.cosim.pool.SlavePool` keeps such slaves; ``close`` frees them).
 """
 
 from __future__ import annotations
 
-import atexit
 import collections
-import hashlib
 import logging
-import shutil
-import tempfile
-import threading
 from pathlib import Path
 
-
+from camless_fmu.cosim import callbacks as _callbacks
+from camless_fmu.cosim.extract import extracted, process_temp_dir, remove_extracted
 from camless_fmu.cosim.result import STATUS, CoSimulationError, MasterError
 from camless_fmu.cosim.units import variable_unit as unit
 
@@ -38,54 +39,8 @@ def _fmi_version(path) -> str | None:
     m = re.search(r'fmiVersion\s*=\s*"([^"]+)"', head)
     return m.group(1) if m else None
 
+
 log = logging.getLogger("camless_fmu.cosim.slaves")
-
-_EXTRACTED: dict[str, str] = {}     # sha256 of an FMU file -> the folder it was unpacked into
-_TEMP_DIRS: list[str] = []          # other folders of this process, removed with them
-_EXTRACT_LOCK = threading.Lock()
-
-
-def remove_extracted() -> None:
-    """Remove the folders :func:`extracted` and :func:`process_temp_dir` made (registered to
-    run at exit)."""
-    for d in [*_EXTRACTED.values(), *_TEMP_DIRS]:
-        shutil.rmtree(d, ignore_errors=True)
-    _EXTRACTED.clear()
-    _TEMP_DIRS.clear()
-
-
-def _register_exit() -> None:
-    if not (_EXTRACTED or _TEMP_DIRS):
-        atexit.register(remove_extracted)
-
-
-def process_temp_dir(prefix: str) -> str:
-    """A new temporary folder that lives as long as the process (removed at exit)."""
-    with _EXTRACT_LOCK:
-        _register_exit()
-        d = tempfile.mkdtemp(prefix=prefix)
-        _TEMP_DIRS.append(d)
-        return d
-
-
-def extracted(fmu_path) -> str:
-    """The folder an FMU file is unpacked into: once per process and content, removed at exit.
-
-    Every slave of the same FMU content shares the folder, as a native host shares one loaded
-    binary between the instances of an FMU (fmpy's ``dlopen`` of the same path returns the same
-    library). The folders are removed when the interpreter exits, so that runs, sweeps and test
-    sessions leave nothing behind in the temporary directory.
-    """
-    from fmpy import extract
-
-    digest = hashlib.sha256(Path(fmu_path).read_bytes()).hexdigest()
-    with _EXTRACT_LOCK:
-        d = _EXTRACTED.get(digest)
-        if d is None or not Path(d).is_dir():
-            _register_exit()
-            d = extract(str(fmu_path), unzipdir=tempfile.mkdtemp(prefix=f"camless-fmu-{digest[:12]}-"))
-            _EXTRACTED[digest] = d
-        return d
 
 
 class SlaveBase:
@@ -105,15 +60,17 @@ class FmuSlave(SlaveBase):
     """An FMI 2.0 co-simulation FMU loaded and validated by fmpy (an FMI 3.0 one gives an
     :class:`FmuSlave3`)."""
 
-    def __new__(cls, name: str, fmu_path, unzip_dir=None):
+    def __new__(cls, name: str, fmu_path, unzip_dir=None, reuse: bool = False):
         if cls is FmuSlave and _fmi_version(fmu_path) == "3.0":
             return super().__new__(FmuSlave3)
         return super().__new__(cls)
 
-    def __init__(self, name: str, fmu_path, unzip_dir=None):
+    def __init__(self, name: str, fmu_path, unzip_dir=None, reuse: bool = False):
+        """``reuse``: keep the instance between runs (reset, not reloaded; see the module)."""
         from fmpy import extract, read_model_description
 
         self.name = name
+        self.reuse = bool(reuse)
         self.path = Path(fmu_path)
         if not self.path.exists():
             raise MasterError(f"{name}: FMU {self.path} does not exist")
@@ -145,6 +102,7 @@ class FmuSlave(SlaveBase):
         self.fmu = None
         self.instantiated = False
         self.dead = False
+        self._route = None         # the key of this instance's messages (callbacks.release)
 
     def _check_pythonfmu_resources(self):
         """pythonfmu's binary crashes the process when its resources are missing: check first."""
@@ -159,17 +117,28 @@ class FmuSlave(SlaveBase):
             raise MasterError(f"{self.name}: {self.path} is damaged: resources/{module}.py is missing")
 
     def instantiate(self, start_time, stop_time, callbacks=None):
+        """A new instance, its messages routed to this slave (``callbacks``: the caller's own,
+        kept alive by the caller); with ``reuse``, the instance of the last run reset instead."""
         from fmpy.fmi2 import FMU2Slave
 
+        if self.reuse:
+            self._messages.clear()          # a run's messages are its own, as in a new instance
+            if self.instantiated and self._reset(start_time, stop_time):
+                return
+            self._free_instance()
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        if callbacks is None:
+            callbacks, self._route = _callbacks.instance_callbacks(self.name, self._messages)
         try:
             self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         except Exception as e:  # noqa: BLE001
+            self._release_route()
             raise CoSimulationError(f"{self.name}: fmi2Instantiate of {self.path.name} failed ({e}); "
                                     f"FMU messages: {self._fmt_messages()}", component=self.name,
                                     time=start_time, messages=self.messages()) from None
         self.instantiated = True
+        self.dead = False
         self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         f = self.fmu._functions
         self._raw_set, self._raw_get = f["fmi2SetReal"], f["fmi2GetReal"]
@@ -199,14 +168,46 @@ class FmuSlave(SlaveBase):
     def exit_init(self):
         self.fmu.exitInitializationMode()
 
+    def _reset(self, start_time, stop_time) -> bool:
+        """``fmi2Reset`` and ``fmi2SetupExperiment`` on the live instance; False when it failed
+        fatally before or either call does not return fmi2OK or fmi2Warning."""
+        if self.dead or self.fmu is None:
+            return False
+        f = self.fmu._functions
+        if f["fmi2Reset"](self._comp) > 1:
+            return False
+        # as fmpy's setupExperiment: no tolerance, the stop time when there is one
+        defined = stop_time is not None
+        return f["fmi2SetupExperiment"](self._comp, 0, 0.0, start_time, int(defined),
+                                        stop_time if defined else 0.0) <= 1
+
     def terminate(self):
         if not self.dead:
             self.fmu.terminate()
 
     def free(self):
+        """Free the instance; with ``reuse``, keep a live one for the next run (:meth:`close`
+        frees it)."""
+        if self.reuse and self.instantiated and not self.dead:
+            return
+        self._free_instance()
+
+    def close(self):
+        """Free the instance whatever ``reuse`` says."""
+        self._free_instance()
+
+    def _free_instance(self):
         if self.fmu is not None and self.instantiated:
-            self.fmu.freeInstance()
             self.instantiated = False
+            try:
+                self.fmu.freeInstance()
+            finally:
+                self._release_route()
+
+    def _release_route(self):
+        if self._route is not None:
+            _callbacks.release(self._route)
+            self._route = None
 
     def bind(self, inputs, outputs):
         from fmpy.fmi2 import fmi2Real, fmi2ValueReference
@@ -297,8 +298,15 @@ class FmuSlave3(FmuSlave):
     _STATE_CALLS = ("getFMUState", "setFMUState", "freeFMUState", "serializeFMUState", "deserializeFMUState")
     _SETTERS = {"Float64": ("setFloat64", float), "Int32": ("setInt32", int), "Boolean": ("setBoolean", bool)}
 
+    def _reset(self, start_time, stop_time) -> bool:
+        return False        # FMI 3.0 instances are not reused: a new one every run
+
     def instantiate(self, start_time, stop_time, callbacks=None):
         from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
+
+        if self.reuse:
+            self._messages.clear()
+            self._free_instance()
 
         def log_message(env, status, category, message):
             self._messages.append((status, message.decode(errors="replace") if message else ""))

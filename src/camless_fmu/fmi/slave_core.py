@@ -27,6 +27,11 @@ from camless_fmu.physics.params import ParameterError
 __all__ = ["SpecSlaveCore", "hold_script_namespace"]
 
 
+#: the variables of each model description read, by path, time and size: ``fmi2Reset`` builds an
+#: instance's slave anew (and checks again) while the file stays what it was
+_MD_VARIABLES: dict = {}
+
+
 def hold_script_namespace(namespace: dict) -> None:
     """Take one reference to an FMU script's module namespace; call it at the script's top level.
 
@@ -108,27 +113,34 @@ class SpecSlaveCore:
         if not resources:
             return
         md = Path(resources).parent / "modelDescription.xml"
-        if not md.exists():
-            return
         try:
-            root = ElementTree.parse(md).getroot()
-            mv = root.find("ModelVariables")
-            names = [(int(v.get("valueReference")), v.get("name")) for v in mv
-                     if v.get("causality") != "independent"]
-            fmi = 3 if root.get("fmiVersion", "").startswith("3") else 2
-            guid = root.get("instantiationToken" if fmi == 3 else "guid")
-        except Exception as e:  # noqa: BLE001
-            self._error(f"cannot read {md}: {e}")
+            st = md.stat()
+        except OSError:
             return
+        key = (str(md), st.st_mtime_ns, st.st_size)
+        read = _MD_VARIABLES.get(key)
+        if read is None:
+            try:
+                root = ElementTree.parse(md).getroot()
+                mv = root.find("ModelVariables")
+                names = sorted((int(v.get("valueReference")), v.get("name")) for v in mv
+                               if v.get("causality") != "independent")
+                fmi = 3 if root.get("fmiVersion", "").startswith("3") else 2
+                guid = root.get("instantiationToken" if fmi == 3 else "guid")
+            except Exception as e:  # noqa: BLE001
+                self._error(f"cannot read {md}: {e}")
+                return
+            read = _MD_VARIABLES[key] = (names, fmi, guid, root.get("version"))
+        names, fmi, guid, version = read
         model = type(self).spec.model_name
         mine = list(enumerate(v["name"] for v in self._vars))
-        if sorted(names) != mine:
+        if names != mine:
             self._error(f"{model}: the camless_fmu code loaded in this process ({__version__}) does not match "
                         "the variables of this FMU's modelDescription.xml; rebuild the FMU or load it in a "
                         "process without another camless_fmu")
         elif guid != model_guid(type(self).spec, fmi):
             self._error(f"{model}: the camless_fmu code loaded in this process is build {__version__}, this FMU "
-                        f"is build {root.get('version')} (its GUID {guid}); rebuild the FMU or load it in a "
+                        f"is build {version} (its GUID {guid}); rebuild the FMU or load it in a "
                         "process without another camless_fmu")
 
     # -- logging -----------------------------------------------------------------------------
