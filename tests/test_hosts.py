@@ -150,7 +150,10 @@ def test_fmu_runs_copied_away_from_the_source_tree(fmu_dir, tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]        # a normal exit, the interpreter finalized
     where, x = p.stdout.strip().splitlines()[-2:]
     assert "/resources/camless_fmu/" in where
-    assert float(x) == pytest.approx(5.1e7 * 30e-6 / 5.4e7, rel=1e-6)
+    # the static gain of eq. (17): c_n x_p = K_x dx_p + W F_sk, F_sk at its start value (the hold point's)
+    from camless_fmu.physics.rest import hold_point
+
+    assert float(x) == pytest.approx((5.1e7 * 30e-6 + 10 * hold_point()["F_sk"]) / 5.4e7, rel=1e-6)
 
 
 def test_fmu_refuses_to_run_with_other_code_loaded(fmu_dir, tmp_path, runner):

@@ -224,7 +224,8 @@ def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, schedule
         throughput = _throughput(computed, len(points), n_workers, (t0 or t_start) - t_start, wall,
                                  float(kw.get("cycles", 1.0)))
         run_points.last_throughput = throughput
-        store.finish(rows, dict(wall_time=wall, workers=n_workers, throughput=throughput))
+        if t0 is not None:      # refused before any point ran (the workers' check): no table
+            store.finish(rows, dict(wall_time=wall, workers=n_workers, throughput=throughput))
     return rows
 
 
