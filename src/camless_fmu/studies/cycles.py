@@ -1,0 +1,179 @@
+"""A host of many engine cycles on the FMUs' cores, with the engine speed changed between cycles.
+
+The five cores run through their FMI adapters (each :class:`~camless_fmu.fmi.spec.FmuSpec`'s
+``create``, ``initialize``, ``step`` and ``read``: what the FMUs run, without pythonfmu and fmpy
+around them), wired with the twelve physical connections (:data:`LINKS`) and nothing else,
+exchanging nothing during initialization (each core starts from the start values of its inputs,
+as a simple host does), stepped every ``h`` under Gauss-Seidel in a given order or under Jacobi.
+It is ``tools/physical_loop.py``'s host on the cores, and gives the same trajectory as this
+package's master over the FMUs with ``exchange_init=False`` (``tests/test_learning.py``).
+
+What no FMU host can do, this one does: change the engine speed between two cycles. A lift
+profile's ``rpm`` is a fixed parameter of its FMU; here the profile core is replaced at the cycle
+boundary (crank angle 0) by one at the new speed whose time starts there, so the crank angle
+runs on continuously and the next event comes at the new speed. A cycle holds
+``round(120 / (rpm h))`` steps (an integer at 6000 and 8000 rpm with 20 us; otherwise the crank
+angle is rounded to the step at the boundary).
+
+Figures per cycle (:func:`run_cycles`), as ``tools/physical_loop.py`` computes them: the largest
+distance between the valve and its reference while the reference is above 2 % of the lift
+(relative to the lift), and the landing speed, the largest ``|v_v|`` of the two steps around the
+step in which the valve came within 1 um of its seat (``None`` if the valve is not within 2 um
+of it over the cycle's last millisecond).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from camless_fmu.fmi.registry import SPECS
+from camless_fmu.physics.lift import LiftProfile
+
+__all__ = ["LINKS", "ORDERS", "CycleHost", "run_cycles"]
+
+#: the components of the actuator by short name, and their models
+MODELS = {"lift": "ValveLiftProfile", "controller": "CascadeController", "piezo": "PiezoElectrical",
+          "servo": "MechanicalServoValve", "hydraulic": "HydraulicValvePlant"}
+#: the twelve physical connections (source, output, destination, input), short names
+LINKS = [("lift", "x_v_ref", "controller", "x_v_ref"), ("lift", "v_v_ref", "controller", "v_v_ref"),
+         ("lift", "a_v_ref", "controller", "a_v_ref"), ("controller", "V_in", "piezo", "V_in"),
+         ("piezo", "dx_p", "servo", "dx_p"), ("servo", "F_z", "piezo", "F_z"),
+         ("servo", "x_sk", "hydraulic", "x_sk"), ("hydraulic", "F_sk", "servo", "F_sk"),
+         ("hydraulic", "x_v", "controller", "x_v"), ("hydraulic", "v_v", "controller", "v_v"),
+         ("servo", "x_p", "controller", "x_p"), ("servo", "v_p", "controller", "v_p")]
+#: Gauss-Seidel orders by name
+ORDERS = {"controller first": ("controller", "piezo", "servo", "hydraulic", "lift"),
+          "lift first": ("lift", "controller", "piezo", "servo", "hydraulic"),
+          "plant first": ("lift", "hydraulic", "servo", "piezo", "controller")}
+
+
+class _Unit:
+    """One core behind its adapter: inputs, outputs by name, a step."""
+
+    def __init__(self, model: str, params: dict):
+        spec = SPECS[model]
+        self.spec = spec
+        records = {}
+        for prefix, rec in spec.params:
+            kw = {k[len(prefix):]: v for k, v in params.items() if k.startswith(prefix) and (prefix or "." not in k)}
+            records[prefix] = rec(**kw)
+        self.records = records
+        self.core = spec.create(records)
+        self.inputs = [p.name for p in spec.inputs]
+        self.outputs = [p.name for p in spec.outputs]
+        self.u = [p.start for p in spec.inputs]
+        spec.initialize(self.core, list(self.u), 0.0)
+        self.y = dict(zip(self.outputs, spec.read(self.core)))
+        self.t_origin = 0.0       # the core's time at the host's t = t_origin (the lift profile's speed change)
+
+    def step(self, t: float, h: float):
+        self.y = dict(zip(self.outputs, self.spec.step(self.core, list(self.u), t - self.t_origin, h)))
+
+
+class CycleHost:
+    """The five cores, wired (module docstring); :meth:`cycle` runs one engine cycle."""
+
+    def __init__(self, scheme: str = "gauss-seidel", order=ORDERS["controller first"], params: dict | None = None,
+                 rpm: float = 8000.0, h: float = 20e-6):
+        if scheme not in ("gauss-seidel", "jacobi"):
+            raise ValueError(f"scheme {scheme!r} is not 'gauss-seidel' or 'jacobi'")
+        if sorted(order) != sorted(MODELS):
+            raise ValueError(f"order {order!r} must name each of {', '.join(MODELS)} once")
+        params = {c: dict(v) for c, v in (params or {}).items()}
+        unknown = set(params) - set(MODELS)
+        if unknown:
+            raise ValueError(f"unknown component(s) {', '.join(sorted(unknown))}; known: {', '.join(MODELS)}")
+        params.setdefault("lift", {})["rpm"] = float(rpm)
+        self.units = {c: _Unit(m, params.get(c, {})) for c, m in MODELS.items()}
+        self.scheme, self.order, self.h = scheme, tuple(order), h
+        self.feeds = {c: [(self.units[s], sp, self.units[c].inputs.index(dp)) for s, sp, d, dp in LINKS if d == c]
+                      for c in MODELS}
+        self.k = 0                # steps taken
+        self.rpm = float(rpm)
+
+    @property
+    def controller(self):
+        """The controller's law (``CascadeController`` or ``PIDCascadeController``)."""
+        return self.units["controller"].core.ctrl
+
+    def set_rpm(self, rpm: float):
+        """The engine speed from now on: a profile at ``rpm`` whose crank angle 0 is now (call it
+        at a cycle boundary)."""
+        lift = self.units["lift"]
+        p = dataclasses.replace(lift.records[""], rpm=float(rpm))
+        lift.records[""] = p
+        lift.core.profile = LiftProfile(p)
+        lift.t_origin = self.k * self.h
+        self.rpm = float(rpm)
+
+    def _feed(self, c: str):
+        u = self.units[c].u
+        for src, port, i in self.feeds[c]:
+            u[i] = src.y[port]
+
+    def cycle(self) -> dict:
+        """One engine cycle at the present speed: its figures (module docstring) and its traces
+        (``x_v``, ``v_v``, ``x_ref`` per step)."""
+        h, units, order = self.h, self.units, self.order
+        n = int(round(120.0 / (self.rpm * h)))
+        hy, lf = units["hydraulic"], units["lift"]
+        x, v, ref = [], [], []
+        for _ in range(n):
+            t = self.k * h
+            if self.scheme == "jacobi":
+                for c in order:
+                    self._feed(c)
+                for c in order:
+                    units[c].step(t, h)
+            else:
+                for c in order:
+                    self._feed(c)
+                    units[c].step(t, h)
+            self.k += 1
+            x.append(hy.y["x_v"])
+            v.append(hy.y["v_v"])
+            ref.append(lf.y["x_v_ref"])
+        return dict(cycle_figures(x, v, ref, h), x_v=x, v_v=v, x_ref=ref)
+
+
+def cycle_figures(x, v, ref, h: float) -> dict:
+    """``error`` (relative to the lift, while the reference is above 2 % of it), ``landing``
+    [m/s] or None, ``finite`` (module docstring)."""
+    lift = max(ref) if ref else 0.0
+    if lift <= 0.0:
+        err = float("nan")
+    else:
+        err = max((abs(a - b) for a, b in zip(x, ref) if b > 0.02 * lift), default=float("nan")) / lift
+    seat = [max(abs(v[k]), abs(v[k - 1])) for k in range(1, len(x)) if x[k] <= 1e-6 < x[k - 1]]
+    tail = x[-int(round(1e-3 / h)):]
+    landed = bool(seat) and max(tail) <= 2e-6
+    return dict(error=err, landing=max(seat) if landed else None, finite=all(map(math.isfinite, x)))
+
+
+def run_cycles(cycles: int, scheme: str = "gauss-seidel", order=ORDERS["controller first"],
+               params: dict | None = None, rpm=8000.0, h: float = 20e-6, traces: bool = False,
+               each=None) -> dict:
+    """``cycles`` engine cycles; ``rpm`` a speed or a speed per cycle; ``each(host, k)`` is
+    called after cycle ``k`` (0-based). Returns ``cycles``: the figures of each cycle (with the
+    norm of the controller's learned correction after it, ``learned`` [m], where it learns), and
+    the host."""
+    speeds = [float(rpm)] * cycles if isinstance(rpm, (int, float)) else [float(r) for r in rpm]
+    if len(speeds) != cycles:
+        raise ValueError(f"{len(speeds)} speeds for {cycles} cycles")
+    host = CycleHost(scheme, order, params, speeds[0], h)
+    out = []
+    for k, r in enumerate(speeds):
+        if r != host.rpm:
+            host.set_rpm(r)
+        c = host.cycle()
+        if not traces:
+            for key in ("x_v", "v_v", "x_ref"):
+                del c[key]
+        learner = getattr(host.controller, "learner", None)
+        c["rpm"] = r
+        c["learned"] = learner.norm if learner is not None else None
+        out.append(c)
+        if each is not None:
+            each(host, k)
+    return dict(cycles=out, host=host)
