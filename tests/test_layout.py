@@ -121,7 +121,8 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     assert (tmp_path / "resources" / f"{name}.py").read_text() == script(name)   # the script as written
     for forbidden in ("cosim/", "studies/", "analysis/", "cli.py", "registry.py", "build.py"):
         assert not any(forbidden in s for s in shipped), (name, forbidden)
-    assert size < 200_000, f"{name}: {size} bytes of Python in the resources"   # measured 116-181 kB
+    # measured 116-217 kB (the cascade controller's 217 kB carry its learning, physics/learning.py)
+    assert size < 240_000, f"{name}: {size} bytes of Python in the resources"
     sources = [s for s in shipped if s.endswith(".py")]
     compiled = {s.split(".")[0] + ".py": s for s in shipped if not s.endswith(".py")}
     assert set(compiled) <= set(sources), "a compiled module without its .py"

@@ -25,7 +25,7 @@ UNIT_EXPONENTS = {
     "m2": dict(m=2), "m3": dict(m=3), "m3/s": dict(m=3, s=-1), "m2/s": dict(m=2, s=-1),
     "m3/(s Pa)": dict(kg=-1, m=4, s=1), "Pa s/m3": dict(kg=1, m=-4, s=-1),
     "m/(N s)": dict(kg=-1, s=1), "kg/m3": dict(kg=1, m=-3), "1/s": dict(s=-1),
-    "1/s2": dict(s=-2), "rad/s": dict(s=-1), "1/min": dict(s=-1), "deg": dict(),
+    "1/s2": dict(s=-2), "rad/s": dict(s=-1), "Hz": dict(s=-1), "1/min": dict(s=-1), "deg": dict(),
     "m3/s2": dict(m=3, s=-2), "Pa/s": dict(kg=1, m=-1, s=-3),
 }
 UNIT_FACTOR = {"1/min": 1.0 / 60.0, "deg": math.pi / 180.0}

@@ -9,6 +9,7 @@ from camless_fmu.physics.timing cimport LoopTiming
 cdef class CascadeController(Sampled):
     cdef public object x_land, meas_prev, p_charge, _dob_nv, v_ref_prev, phase
     cdef public FlowDisturbanceObserver dob
+    cdef public object learner
     cdef public LawGains g
     cdef public Additions on
     cdef public SampleData s

@@ -47,17 +47,21 @@ set-down                    a valve still open after the event        ``set_down
 delay compensation          the host's loop delay found from the      ``delay_compensation``, 5.7
                             signals, the state predicted over it
 gas feed-forward            the modelled gas force fed forward        ``gas_feedforward``, 5.4
+learning                    a correction of the reference learned     ``learning``, 5.11
+                            from the error of past events
 ==========================  ========================================  ==================
 
 A sample (:meth:`CascadeController.sample`) runs, in order: the estimates (pressure, valve
 acceleration, lift-off, disturbance), the reference and the state re-timed over the loop
 delay, the phase of the valve event (:class:`HoldPhase`, :class:`ChargePhase`,
 :class:`EventPhase`, :class:`SetDownPhase`: each with its entry condition and its flow), the
-inversion block and the inner law.
+inversion block and the inner law; with ``learning``, the correction learned from past events is
+added to the reference before the phase's law (:mod:`camless_fmu.physics.learning`).
 """
 
 from __future__ import annotations
 
+from camless_fmu.physics.learning import CycleLearning, LandingTarget
 from camless_fmu.physics.observer import FlowDisturbanceObserver
 from camless_fmu.physics.params import ControllerModel, ControllerParams
 from camless_fmu.physics.params.views import ControllerParamsView
@@ -106,12 +110,15 @@ class CascadeController(Sampled):
         self.p_charge = None
         self.v_ref_prev = None
         self.phase = None
+        self.learner = CycleLearning(p.Ts, p.learning_gain, p.learning_lead, p.learning_cutoff, p.learning_forgetting,
+                                     p.learning_limit, LandingTarget.of(p))
         self._start()
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
               "v_hat", "y_play", "holding", "e_int", "e_hold", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
               "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev", "timing_state", "_gas_ff", "_gas_peak")
+    _PARTS = ("learner",)
 
     @property
     def dob_state(self):
@@ -143,6 +150,8 @@ class CascadeController(Sampled):
         (s.rest, s.x_meas, s.j_ref, s.x_ref, s.v_ref, s.a_ref, s.x_v, s.v_v, s.a_v, s.x_p,
          s.v_p) = self._timed_inputs(self.on.delay_compensation, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
                                      self._a_hat, F_gas)
+        if self.on.learning:
+            s.x_ref += self.learner.sample(s.rest, self.charging, x_v_ref, v_v_ref, x_v)
         phase = self._phase(s)
         Q, Q_ff, s_o = phase.flow(self, s)
         self.phase, self.s_outer, self.Q_th_ref = phase, s_o, Q

@@ -60,6 +60,7 @@ class Additions:
         self.delay_compensation = on and p.delay_compensation
         self.gas_feedforward = on and p.gas_feedforward
         self.pressure_observer = on and p.accel_estimate == 0
+        self.learning = on and p.learning
 
 
 class SampleData:

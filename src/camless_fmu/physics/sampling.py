@@ -78,14 +78,22 @@ class Sampled:
     def timing_state(self, s):
         self.timing.set_state(s)
 
+    #: the named parts whose own get_state/set_state the state carries (the learning)
+    _PARTS = ()
+
     def get_state(self) -> dict:
         """A snapshot: the histories are copied, so the state saved does not move on with the
         controller."""
-        return {k: (list(v) if isinstance(v, list) else v) for k in self._STATE for v in [getattr(self, k)]}
+        s = {k: (list(v) if isinstance(v, list) else v) for k in self._STATE for v in [getattr(self, k)]}
+        for k in self._PARTS:
+            s[k] = getattr(self, k).get_state()
+        return s
 
     def set_state(self, s: dict):
         for k in self._STATE:
             setattr(self, k, list(s[k]) if k in ("y_hist", "xp_hist") else s[k])
+        for k in self._PARTS:
+            getattr(self, k).set_state(s[k])
 
     def gas_model(self, x_v: float, v_ref: float) -> float:
         """Modelled gas force: armed while seated, applied while the reference opens the valve,

@@ -104,6 +104,22 @@ class ControllerParams(_DriveParams):
     load_model: bool = P(True, "", 0, 1, "feed the load found at lift-off forward with the gas model's decay "
                          "exp(-x_v / x_gas) (off: hand it to the disturbance observer as a flow; docs/model.md 5.9)",
                          kind="bool")
+    learning: bool = P(False, "", 0, 1, "learn from the tracking error of past events a correction of the reference "
+                       "the outer law tracks, indexed by the reference's progress through the event, and apply "
+                       "it in the next events (docs/model.md 5.11; off: every event as the first)", kind="bool")
+    learning_gain: float = P(1.0, "", 0, 2, "learning gain gamma of the update: the part of an event's error that "
+                             "corrects the next event's reference")
+    learning_lead: int = P(12, "", 0, 200, "lead m of the update, in samples: the error m samples later corrects "
+                           "the reference of a sample (the outer loop's lag from its reference to the valve)",
+                           kind="int")
+    learning_cutoff: float = P(2000.0, "Hz", 0, 1e5, "corner frequency of the zero-phase Q-filter of the update "
+                               "(what is faster is learned less, and not at all far above it)", lo_open=True)
+    learning_forgetting: float = P(0.02, "", 0, 1, "forgetting factor f: the part of the learned correction that "
+                                   "each event drops unless its error renews it")
+    learning_limit: float = P(0.2e-3, "m", 0, 1e-2, "bound of the learned correction of the reference")
+    learning_landing_margin: float = P(30e-6, "m", 0, 1e-3, "height above the seat at which the learned end of "
+                                       "the closing stroke leaves the valve for the set-down (the law alone aims at "
+                                       "landing_margin)")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,235 @@
+"""The learning from past events (physics/learning.py, docs/model.md 5.11): the update against its
+closed form on a synthetic repeating error, the Q-filter against its frequency response, the
+index across a change of speed, the state, the reset; then the closed loop on the cores."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from camless_fmu.physics.controller import CascadeController
+from camless_fmu.physics.learning import CycleLearning, LandingTarget, zero_phase_lowpass
+from camless_fmu.physics.lift import LiftProfile
+from camless_fmu.physics.params import ControllerParams, LiftProfileParams
+from camless_fmu.studies.cycles import CycleHost, run_cycles
+
+TS = 20e-6
+
+
+def _event(rpm=8000.0, lift=8e-3):
+    """One event of the default profile, sampled at TS: (x_ref, v_ref) from the first sample off
+    its rest, and a dwell after it."""
+    prof = LiftProfile(LiftProfileParams(rpm=rpm, lift=lift))
+    out, k = [], int(prof.event_start / TS)
+    while True:
+        x, v, *_ = prof.evaluate(k * TS)
+        k += 1
+        if x > 0.0:
+            out.append((x, v))
+        elif out:
+            return out
+
+
+def _learn_synthetic(L, events, d, delay, rpm=8000.0):
+    """``events`` events of a valve that follows the corrected reference exactly, ``delay``
+    samples late, with a repeating disturbance ``d`` (the error without learning); returns the
+    error of each event."""
+    ev = _event(rpm)
+    errs = []
+    for _ in range(events):
+        applied, e_event = [], []
+        for n, (x, v) in enumerate(ev):
+            e = d[n] - (applied[n - delay] if n >= delay else 0.0)
+            applied.append(L.step(False, x, v, e, True))
+            e_event.append(e)
+        for k in range(delay + 2):
+            L.step(True, 0.0, 0.0, 0.0, False)
+        errs.append(np.array(e_event))
+    return errs
+
+
+def test_the_update_converges_as_its_closed_form():
+    """With Q the identity (corner far above Nyquist), the lead equal to the loop's delay and no
+    forgetting, e_j+1 = (1 - gamma) e_j at every sample the correction reaches; with forgetting f
+    the error settles at f / (f + gamma) of the disturbance."""
+    ev = _event()
+    N = len(ev)
+    d = 20e-6 * np.sin(np.linspace(0.0, 3.0 * math.pi, N))
+    for gamma, f in ((0.5, 0.0), (1.0, 0.0), (0.7, 0.05)):
+        L = CycleLearning(TS, gamma, 3, 1e9, f, 1.0)
+        errs = _learn_synthetic(L, 25, d, 3)
+        inner = slice(3, N - 3)
+        if f == 0.0:
+            for j in range(1, 5):
+                assert np.allclose(errs[j][inner], (1.0 - gamma) ** j * d[inner], rtol=0, atol=1e-12)
+        else:
+            assert np.allclose(errs[-1][inner], f / (f + gamma) * d[inner], rtol=0, atol=1e-9)
+
+
+def test_the_q_filter_is_zero_phase_with_its_stated_magnitude():
+    """A sinusoid through Q (L4) in the middle of a long record: the amplitude
+    (1 - a)^2 / |1 - a e^-jw|^2, no shift of its zero crossings."""
+    a = math.exp(-2.0 * math.pi * 2000.0 * TS)
+    for f in (200.0, 2000.0, 6000.0):
+        w = 2.0 * math.pi * f * TS
+        n = np.arange(4000)
+        y = np.array(zero_phase_lowpass(np.sin(w * n).tolist(), a))
+        mid = slice(1500, 2500)
+        gain = (1.0 - a) ** 2 / abs(1.0 - a * np.exp(-1j * w)) ** 2
+        assert np.allclose(y[mid], gain * np.sin(w * n[mid]), rtol=0, atol=1e-9)
+
+
+def test_the_q_filter_holds_the_last_value_beyond_the_end():
+    """Forwards from zero, backwards from the signal held: a step from zero to 1 ends at 1 and
+    starts at sum (1 - a) a^k (1 - a^(k+1)) = 1 / (1 + a)."""
+    a = 0.6
+    y = zero_phase_lowpass([1.0] * 200, a)
+    assert y[-1] == pytest.approx(1.0, abs=1e-12) and y[0] == pytest.approx(1.0 / (1.0 + a), abs=1e-12)
+
+
+def test_the_index_follows_the_speed():
+    """At the speed of the last event the progress is the sample; at 6000 rpm after 8000 rpm it
+    is 0.75 of it, found from the lift on each branch, and the correction is taken there."""
+    L = CycleLearning(TS, 1.0, 0, 1e9, 0.0, 1.0)
+    ev8 = _event(8000.0)
+    for x, v in ev8:
+        L.step(False, x, v, 1e-6, True)
+    L.step(True, 0.0, 0.0, 0.0, False)
+    assert len(L.u) == len(ev8) and L.events == 1
+    L.u = [float(i) for i in range(len(ev8))]       # a correction equal to its index
+    got = [L.step(False, x, v, 0.0, True) for x, v in ev8]
+    assert got[10:-10] == pytest.approx(list(range(10, len(ev8) - 10)), abs=1e-9)
+    L.step(True, 0.0, 0.0, 0.0, False)
+    L.u = [float(i) for i in range(len(L.X))]
+    ev6 = _event(6000.0)
+    got = np.array([L.step(False, x, v, 0.0, True) for x, v in ev6])
+    n = np.arange(len(ev6))
+    near = slice(8, len(ev6) - 8)
+    assert np.allclose(got[near], 0.75 * n[near], atol=0.6)
+
+
+def test_a_change_of_lift_clears_what_was_learned():
+    L = CycleLearning(TS, 1.0, 0, 2000.0, 0.0, 1.0)
+    _learn_synthetic(L, 2, [5e-6] * 400, 1)
+    assert L.events == 2 and L.norm > 0.0
+    prof = LiftProfile(LiftProfileParams(lift=7e-3))
+    for k in range(int(prof.event_start / TS), int((prof.event_start + prof.T) / TS) + 2):
+        x, v, *_ = prof.evaluate(k * TS)
+        L.step(x <= 1e-6, x, v, 5e-6, True)
+    L.step(True, 0.0, 0.0, 0.0, False)
+    assert L.events == 0 and L.norm == 0.0 and max(L.X) <= 7e-3
+
+
+def test_the_correction_is_bounded():
+    L = CycleLearning(TS, 2.0, 0, 2000.0, 0.0, 50e-6)
+    _learn_synthetic(L, 6, [1e-3] * 400, 1)
+    assert max(abs(u) for u in L.u) <= 50e-6
+
+
+def test_the_landing_target():
+    """Below landing_height on the closing stroke the target is raised by the learning's margin
+    (full at the seat, none at the height); after the event the margin comes down at the landing
+    speed."""
+    p = ControllerParams(learning=True)
+    L = CycleLearning(TS, 1.0, 3, 2000.0, 0.0, 1.0, LandingTarget.of(p))
+    h, M = p.landing_height, p.learning_landing_margin
+    assert L.target(False, 2 * h, -1.0) == 2 * h
+    assert L.target(False, 0.5 * h, 1.0) == 0.5 * h
+    assert L.target(False, 0.5 * h, -1.0) == pytest.approx(0.5 * h + 0.5 * M)
+    assert L.target(True, 0.0, 0.0) == pytest.approx(M - p.landing_speed * TS)
+    assert LandingTarget.of(ControllerParams(set_down=False)).margin == 0.0
+
+
+# -- the controller ---------------------------------------------------------------------------------
+def _states(host):
+    """Every core's state and the values on the connections (what a master's checkpoint holds)."""
+    return copy.deepcopy({c: (u.core.get_state(), u.y, u.u) for c, u in host.units.items()})
+
+
+def _restore(host, states, k):
+    for c, u in host.units.items():
+        core, u.y, u.u = copy.deepcopy(states[c])
+        u.core.set_state(core)
+    host.k = k
+
+
+def _run(host, cycles):
+    return [host.cycle() for _ in range(cycles)]
+
+
+def test_learning_off_leaves_the_learning_untouched():
+    r = run_cycles(2, params={"controller": {"learning": False}})
+    L = r["host"].controller.learner
+    assert L.u == [] and L.e_now == [] and not L.active and L.events == 0
+
+
+def test_state_saved_at_cycle_5_continues_to_the_bit_in_a_new_instance():
+    """The whole loop saved after five cycles with learning (the controller's state carries what
+    it learned and the event under way), restored into new cores: the same trajectory."""
+    params = {"controller": {"learning": True}}
+    a = CycleHost(params=params)
+    _run(a, 5)
+    saved = _states(a)
+    ahead = _run(a, 2)
+    b = CycleHost(params=params)
+    _restore(b, saved, 5 * len(ahead[0]["x_v"]))
+    again = _run(b, 2)
+    for x, y in zip(ahead, again):
+        assert x["x_v"] == y["x_v"] and x["v_v"] == y["v_v"]
+    assert b.controller.learner.get_state() == a.controller.learner.get_state()
+
+
+def test_reset_clears_the_learning():
+    """After cycles with learning, reset (fmi2Reset, a new initialization) leaves the learning as
+    a new controller's, and the next cycle is that of a controller that never learned."""
+    params = {"controller": {"learning": True}}
+    a = CycleHost(params=params)
+    _run(a, 3)
+    ctrl = a.controller
+    assert ctrl.learner.events == 3 and ctrl.learner.norm > 0.0
+    ctrl.reset()
+    fresh = CascadeController(ControllerParams(learning=True))
+    assert ctrl.learner.get_state() == fresh.learner.get_state()
+    assert ctrl.get_state()["learner"] == fresh.get_state()["learner"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme, bound", [("gauss-seidel", 0.0015), ("jacobi", 0.007)])
+def test_learning_in_closed_loop(scheme, bound):
+    """The first cycle is that of the controller without learning, to the bit; the later ones
+    track better, the valve lands in each, and the learned correction stays bounded."""
+    on = run_cycles(12, scheme, params={"controller": {"learning": True}}, traces=True)["cycles"]
+    off = run_cycles(2, scheme, params={"controller": {"learning": False}}, traces=True)["cycles"]
+    assert on[0]["x_v"] == off[0]["x_v"]
+    assert all(c["landing"] is not None and c["landing"] < 0.1 for c in on)
+    assert max(c["error"] for c in on[9:]) < bound < off[1]["error"]
+    assert all(c["learned"] < 100e-6 for c in on)
+
+
+@pytest.mark.slow
+def test_fmu_state_carries_the_learning(fmu_dir):
+    """The FMUs through the master with learning on: saved with fmi2GetFMUstate after five cycles,
+    restored into fresh instances, the rest of the run to the bit."""
+    from camless_fmu.cosim.master import Master
+    from camless_fmu.cosim.slaves import FmuSlave
+    from camless_fmu.cosim.system import default_system
+
+    def master(learning):
+        system = default_system(fmu_dir)
+        system.component("controller").parameters["learning"] = learning
+        slaves = [FmuSlave(c.name, c.source) for c in system.components]
+        conns = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
+        params = {c.name: dict(c.parameters) for c in system.components if c.parameters}
+        return Master(slaves, conns, parameters=params)
+
+    rec = ["hydraulic.x_v", "controller.V_in"]
+    full = master(True).run(0.105, record=rec, checkpoint_at=0.075)
+    rest = master(True).run(0.105, record=rec, resume=full.checkpoint)
+    k = full.checkpoint.k
+    assert k == 3750
+    for name in rec:
+        assert np.array_equal(full[name][k:], rest[name]), name
+    without = master(False).run(0.03, record=rec)
+    assert np.array_equal(full["hydraulic.x_v"][:750], without["hydraulic.x_v"][:750])
+    assert not np.array_equal(full["hydraulic.x_v"][750:1500], without["hydraulic.x_v"][750:1500])
