@@ -13,6 +13,7 @@
 * ``hosts``: the closed-loop figures in every host (:mod:`camless_fmu.analysis.hosts_report`).
 * ``robustness``: the controller at its defaults on plants that differ from its model
   (:mod:`camless_fmu.analysis.robustness`).
+* ``learning``: the controller learning from past cycles (:mod:`camless_fmu.analysis.learning_report`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from camless_fmu.analysis.ablation import report_ablation  # noqa: E402
 from camless_fmu.analysis.hosts_report import report_hosts  # noqa: E402
 from camless_fmu.analysis.schedules_report import report_orders  # noqa: E402
 from camless_fmu.analysis.robustness import report_robustness  # noqa: E402
+from camless_fmu.analysis.learning_report import report_learning  # noqa: E402
 
 __all__ = ["REPORTS", "run_report"]
 
@@ -423,7 +425,7 @@ def report_faults(out: Path, fmu_dir) -> str:
 REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
            "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops,
            "robustness": report_robustness, "hosts": report_hosts, "orders": report_orders,
-           "ablation": report_ablation}
+           "ablation": report_ablation, "learning": report_learning}
 assert tuple(REPORTS) == REPORT_NAMES, "camless_fmu.analysis.REPORT_NAMES must list REPORTS"
 
 

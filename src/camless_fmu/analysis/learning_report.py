@@ -1,0 +1,315 @@
+"""Learning from the cycles, measured (``camless-fmu report learning``).
+
+The controller with ``learning`` on against the same controller without it, the twelve physical
+connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
+
+* the learning curve: the error and the landing of every cycle, nominal plant, 20 cycles;
+* the Monte-Carlo of the robustness report (its 200 plants, every parameter drawn at once), 12
+  cycles each, with and without learning: the error and the landing of each cycle;
+* the gas-force peak drawn per cycle within +-30 % (``gas_variation = 0.3``, ``gas_seed = 1``),
+  50 cycles;
+* a change of engine speed within the run, 8000 -> 6000 -> 8000 rpm, 10 cycles each;
+* 1000 cycles (soak): the error and the norm of the learned correction;
+* the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
+  transfer from the correction to the valve measured on the nominal plant and on the first
+  plants of the Monte-Carlo, both schemes (a correction pulse in one event against the same
+  event without it).
+
+Every run is on the FMUs' cores through their FMI adapters (:mod:`camless_fmu.studies.cycles`):
+the speed change needs a host that changes the lift profile's speed between two cycles, which an
+FMU's fixed ``rpm`` does not allow, and the Monte-Carlo's 9600 cycles run in one process.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from camless_fmu.analysis.robustness import draw_plants  # noqa: E402
+from camless_fmu.physics.params import ControllerParams  # noqa: E402
+from camless_fmu.studies.cycles import run_cycles  # noqa: E402
+
+__all__ = ["report_learning", "convergence_bound", "measured_transfer", "SCHEMES"]
+
+SCHEMES = (("Gauss-Seidel, controller first", "gauss-seidel"), ("Jacobi", "jacobi"))
+ON, OFF = {"learning": True}, {"learning": False}
+GAS = {"gas_variation": 0.3, "gas_seed": 1}
+SPEEDS = [8000.0] * 10 + [6000.0] * 10 + [8000.0] * 10
+
+
+def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = None) -> dict:
+    s = {"controller": dict(controller)}
+    for k, v in (plant or {}).items():
+        comp, name = k.split(".", 1)
+        s.setdefault(comp, {})[name] = v
+    s.setdefault("hydraulic", {}).update(hydraulic or {})
+    return s
+
+
+def _figures(cycles) -> dict:
+    return dict(error=[c["error"] for c in cycles], landing=[c["landing"] for c in cycles],
+                learned=[c["learned"] for c in cycles], rpm=[c["rpm"] for c in cycles])
+
+
+def _run(n, scheme, controller, **kw) -> dict:
+    try:
+        return _figures(run_cycles(n, scheme, params=_sets(controller, kw.pop("plant", None),
+                                                          kw.pop("hydraulic", None)), **kw)["cycles"])
+    except Exception as e:  # noqa: BLE001 - a plant that fails is a row, not the end of the report
+        return dict(error=[math.nan] * n, landing=[None] * n, learned=[None] * n, failed=f"{type(e).__name__}: {e}")
+
+
+def _land(x) -> float:
+    return math.inf if x is None else x
+
+
+def _pct(a, q) -> float:
+    a = np.asarray(a, dtype=float)
+    a = a[~np.isnan(a)]
+    return float(np.percentile(a, q, method="inverted_cdf")) if len(a) else math.nan
+
+
+# -- convergence ------------------------------------------------------------------------------------
+def convergence_bound(f_hz, T, p: ControllerParams | None = None) -> np.ndarray:
+    """|Q| |(1 - f) - gamma e^(j w m) T| (L5) at the frequencies ``f_hz`` for the transfer ``T``."""
+    p = p or ControllerParams()
+    w = 2.0 * np.pi * np.asarray(f_hz) * p.Ts
+    a = math.exp(-2.0 * math.pi * p.learning_cutoff * p.Ts)
+    Q = (1.0 - a) ** 2 / np.abs(1.0 - a * np.exp(-1j * w)) ** 2
+    return Q * np.abs((1.0 - p.learning_forgetting) - p.learning_gain * np.exp(1j * w * p.learning_lead) * T)
+
+
+def model_transfer(f_hz, p: ControllerParams | None = None, delay: float = 0.0) -> np.ndarray:
+    """The outer loop from a position correction to the valve as designed (docs/model.md 5.11),
+    eta lambda^2 / ((s + eta)(s + lambda)^2) with eta as discretised, ``delay`` samples more."""
+    p = p or ControllerParams()
+    eta = p.eta_outer / (1.0 + p.eta_outer * p.Ts) if p.method == 0 else p.eta_outer
+    lam = p.lambda_outer
+    s = 2j * np.pi * np.asarray(f_hz)
+    return eta * lam ** 2 / ((s + eta) * (s + lam) ** 2) * np.exp(-s * delay * p.Ts)
+
+
+def measured_transfer(scheme: str, plant: dict | None = None, at: int = 135, width: float = 2.0,
+                      amplitude: float = 2e-6):
+    """The transfer from a correction of the reference to the valve position, measured: a
+    Gaussian pulse of the correction around sample ``at`` of the third event (nothing learned
+    before it: gain 0) against the same event without it. Returns (frequencies [Hz], T)."""
+    def go(amp):
+        def each(host, k):
+            L = host.controller.learner
+            if k == 1:
+                L.u = [amp * math.exp(-0.5 * ((i - at) / width) ** 2) for i in range(len(L.X))]
+            elif k == 2:
+                each.X0 = L.X[0]        # the reference of the third event's first sample
+        r = run_cycles(3, scheme, params=_sets(dict(ON, learning_gain=0.0), plant), traces=True, each=each)
+        c = r["cycles"][2]
+        return np.array(c["x_v"]), np.array(c["x_ref"]), each.X0
+    x0, ref, X0 = go(0.0)
+    x1, _, _ = go(amplitude)
+    j0 = int(np.flatnonzero(ref == X0)[0]) + 1          # the host step in which the controller saw X[0]
+    n = 256
+    dx = (x1 - x0)[j0:j0 + n] / amplitude
+    u = np.exp(-0.5 * ((np.arange(n) - at) / width) ** 2)
+    f = np.fft.rfftfreq(1024, ControllerParams().Ts)
+    return f, np.fft.rfft(dx, 1024) / np.fft.rfft(u, 1024)
+
+
+def _convergence(n_plants: int) -> dict:
+    out = {}
+    fm = np.linspace(10.0, 25e3, 2500)
+    out["model"] = {str(d): float(convergence_bound(fm, model_transfer(fm, delay=d)).max()) for d in (0, 3, 6)}
+    plants = [("nominal", None)] + [(f"plant {i}", p) for i, p in enumerate(draw_plants(200)[:n_plants])]
+    for label, scheme in SCHEMES:
+        rows = []
+        for name, plant in plants:
+            f, T = measured_transfer(scheme, plant)
+            sel = (f > 0) & (f <= 5000.0)
+            b = convergence_bound(f[sel], T[sel])
+            f0, T0 = f[sel][0], T[sel][0]
+            rows.append(dict(plant=name, bound=float(b.max()), at=float(f[sel][int(b.argmax())]),
+                             dc=float(abs(T0)), lag=float(-np.angle(T0) / (2 * np.pi * f0 * ControllerParams().Ts))))
+        out[scheme] = rows
+    return out
+
+
+# -- the runs -----------------------------------------------------------------------------------
+def _settle(err, start, stop, band=1.2) -> int:
+    """Cycles after ``start`` until every later cycle of [start, stop) is within ``band`` times
+    the largest of the segment's last five (or 0.02 points of the lift above it)."""
+    ref = float(np.max(err[stop - 5:stop]))
+    lim = max(band * ref, ref + 2e-4)
+    for k in range(start, stop):
+        if all(e <= lim for e in err[k:stop]):
+            return k - start
+    return stop - start
+
+
+def _monte_carlo(n: int, cycles: int) -> dict:
+    plants = draw_plants(200)[:n]
+    out = {}
+    for _, scheme in SCHEMES:
+        out[scheme] = {w: [_run(cycles, scheme, c, plant=p) for p in plants] for w, c in (("on", ON), ("off", OFF))}
+    return out
+
+
+def _mc_stats(rows, k) -> dict:
+    e = [r["error"][k] for r in rows]
+    land = [_land(r["landing"][k]) for r in rows]
+    return dict(p50=_pct(e, 50), p95=_pct(e, 95), max=float(np.nanmax(e)), landing_p95=_pct(land, 95),
+                not_landed=int(sum(math.isinf(x) for x in land)))
+
+
+def _collect(n_plants, soak, ident) -> dict:
+    d = {"nominal": {}, "gas": {}, "speed": {}, "soak": {}}
+    for _, scheme in SCHEMES:
+        d["nominal"][scheme] = {w: _run(20, scheme, c) for w, c in (("on", ON), ("off", OFF))}
+        d["gas"][scheme] = {w: _run(50, scheme, c, hydraulic=GAS) for w, c in (("on", ON), ("off", OFF))}
+        d["speed"][scheme] = {w: _run(len(SPEEDS), scheme, c, rpm=SPEEDS) for w, c in (("on", ON), ("off", OFF))}
+        d["soak"][scheme] = _run(soak, scheme, ON)
+    d["monte_carlo"] = _monte_carlo(n_plants, 12)
+    d["convergence"] = _convergence(ident)
+    return d
+
+
+# -- the text -----------------------------------------------------------------------------------
+def _cell(e, land) -> str:
+    return f"{100 * e:.3f} / " + ("not landed" if land is None else f"{land:.3f}")
+
+
+def _table(head, rows) -> str:
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+                     + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]) + "\n"
+
+
+def _text(d: dict, n_plants: int, soak: int) -> str:
+    S = [s for _, s in SCHEMES]
+    nom = d["nominal"]
+    rows = [[k + 1] + [_cell(nom[s][w]["error"][k], nom[s][w]["landing"][k]) for s in S for w in ("on", "off")]
+            for k in range(20)]
+    t = ("Nominal plant, 20 cycles; cells: max error [% of the lift, while the reference is above 2 % of it] / "
+         "landing speed [m/s].\n\n" + _table(["cycle", "GS, learning", "GS, without", "Jacobi, learning",
+                                              "Jacobi, without"], rows))
+    acc = []
+    for label, s in SCHEMES:
+        on, off = nom[s]["on"], nom[s]["off"]
+        acc.append([label, f"{100 * max(on['error'][9:]):.3f}", f"{max(map(_land, on['landing'][9:])):.3f}",
+                    "yes" if on["error"][0] == off["error"][0] else "no", f"{100 * max(off['error'][9:]):.3f}"])
+    t += "\n" + _table(["scheme", "error from cycle 10 [%]", "landing from cycle 10 [m/s]",
+                        "cycle 1 as without learning", "without learning, from cycle 10 [%]"], acc)
+    mc = d["monte_carlo"]
+    rows = []
+    for label, s in SCHEMES:
+        for w in ("on", "off"):
+            r = mc[s][w]
+            c1, c12 = _mc_stats(r, 0), _mc_stats(r, -1)
+            worse = sum(x["error"][-1] > x["error"][0] for x in r)
+            rows.append([label, "learning" if w == "on" else "without", f"{100 * c1['p95']:.2f}",
+                         f"{100 * c12['p50']:.2f}", f"{100 * c12['p95']:.2f}", f"{100 * c12['max']:.2f}",
+                         f"{c12['landing_p95']:.3f}", c12["not_landed"], worse])
+    t += (f"\n### Monte-Carlo: the robustness report's first {n_plants} plants, 12 cycles each\n\n"
+          + _table(["scheme", "", "cycle 1 error p95 [%]", "cycle 12 error p50 [%]", "p95 [%]", "max [%]",
+                    "cycle 12 landing p95 [m/s]", "cycle 12 not landed", "plants whose cycle 12 is worse than "
+                    "their cycle 1"], rows))
+    rows = []
+    for k in range(12):
+        rows.append([k + 1] + [f"{100 * _mc_stats(mc[s][w], k)['p95']:.2f} / {_mc_stats(mc[s][w], k)['landing_p95']:.3f}"
+                               for s in S for w in ("on", "off")])
+    t += ("\nThe learning curve on these plants: p95 of the error [%] / p95 of the landing [m/s] per cycle.\n\n"
+          + _table(["cycle", "GS, learning", "GS, without", "Jacobi, learning", "Jacobi, without"], rows))
+    rows = []
+    for label, s in SCHEMES:
+        for w in ("on", "off"):
+            g = d["gas"][s][w]
+            e = np.array(g["error"])
+            rows.append([label, "learning" if w == "on" else "without", f"{100 * e.mean():.3f}",
+                         f"{100 * e.max():.3f} (cycle {int(e.argmax()) + 1})", f"{max(map(_land, g['landing'])):.3f}"])
+    t += ("\n### Gas-force peak drawn per cycle within +-30 %, 50 cycles\n\n"
+          + _table(["scheme", "", "mean error [%]", "worst cycle [%]", "worst landing [m/s]"], rows))
+    rows, settle = [], []
+    for k in range(len(SPEEDS)):
+        rows.append([k + 1, f"{SPEEDS[k]:.0f}"] + [_cell(d["speed"][s][w]["error"][k], d["speed"][s][w]["landing"][k])
+                                                   for s in S for w in ("on", "off")])
+    for label, s in SCHEMES:
+        on, off = d["speed"][s]["on"], d["speed"][s]["off"]
+        worse_e = [k + 1 for k in range(len(SPEEDS)) if on["error"][k] > off["error"][k]]
+        worse_l = [k + 1 for k in range(len(SPEEDS)) if _land(on["landing"][k]) > _land(off["landing"][k])]
+        settle.append([label, _settle(on["error"], 10, 20), _settle(on["error"], 20, 30),
+                       ", ".join(map(str, worse_e)) or "none", ", ".join(map(str, worse_l)) or "none"])
+    t += ("\n### Engine speed 8000 -> 6000 -> 8000 rpm within the run (the lift profile's speed changed at the "
+          "cycle boundary)\n\n" + _table(["cycle", "rpm", "GS, learning", "GS, without", "Jacobi, learning",
+                                          "Jacobi, without"], rows)
+          + "\n" + _table(["scheme", "cycles to settle after 8000 -> 6000", "after 6000 -> 8000",
+                           "cycles with a larger error than without learning",
+                           "cycles with a harder landing than without learning"], settle))
+    rows = []
+    for label, s in SCHEMES:
+        e, u = np.array(d["soak"][s]["error"]), np.array(d["soak"][s]["learned"])
+        rows.append([label, soak, f"{100 * e[9:].max():.3f}", f"{100 * e[10:110].mean():.3f}",
+                     f"{100 * e[-100:].mean():.3f}", f"{max(map(_land, d['soak'][s]['landing'][9:])):.3f}",
+                     f"{1e6 * u.max():.1f}", f"{1e6 * u[10:110].mean():.1f}", f"{1e6 * u[-100:].mean():.1f}"])
+    t += (f"\n### {soak} cycles\n\n" + _table(["scheme", "cycles", "max error from cycle 10 [%]",
+                                              "mean error, cycles 11-110 [%]", "mean error, last 100 [%]",
+                                              "max landing from cycle 10 [m/s]", "max RMS correction [um]",
+                                              "mean RMS correction, cycles 11-110 [um]",
+                                              "mean RMS correction, last 100 [um]"], rows))
+    cv = d["convergence"]
+    rows = [[f"designed loop, {k} samples more delay", "", f"{v:.3f}", "", ""] for k, v in cv["model"].items()]
+    for label, s in SCHEMES:
+        rows += [[label, r["plant"], f"{r['bound']:.3f}", f"{r['at']:.0f}", f"{r['dc']:.2f} / {r['lag']:.1f}"]
+                 for r in cv[s]]
+    t += ("\n### Convergence condition (L5), max over frequency of |Q| |(1 - f) - gamma e^(jwm) T| (< 1: "
+          "converges)\n\n" + _table(["loop", "plant", "bound", "at [Hz]", "T: magnitude / lag [samples] at 49 Hz"], rows))
+    return t + "\n![learning](learning.png)\n"
+
+
+def _plot(d: dict, out: Path):
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+    for label, s in SCHEMES:
+        for w, ls in (("on", "-"), ("off", "--")):
+            e = 100 * np.array(d["nominal"][s][w]["error"])
+            ax[0].plot(np.arange(1, len(e) + 1), e, ls, marker="o", ms=3, label=f"{label}, {w}")
+            p95 = [100 * _mc_stats(d["monte_carlo"][s][w], k)["p95"] for k in range(12)]
+            ax[1].plot(np.arange(1, 13), p95, ls, marker="o", ms=3, label=f"{label}, {w}")
+        ax[2].plot(1e6 * np.array(d["soak"][s]["learned"]), label=label)
+    ax[0].set_title("nominal plant")
+    ax[0].set_ylabel("max error [% of the lift]")
+    ax[1].set_title("Monte-Carlo, p95")
+    ax[2].set_title("soak: RMS of the learned correction")
+    ax[2].set_ylabel("[um]")
+    for a in ax:
+        a.set_xlabel("cycle")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "learning.png", dpi=100)
+    plt.close(fig)
+
+
+def _clean(x):
+    """``x`` with every non-finite float as None (JSON has no NaN or infinity)."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def report_learning(out: Path, fmu_dir=None, n_plants: int = 200, soak: int = 1000, ident: int = 10) -> str:
+    out = Path(out)
+    d = _collect(n_plants, soak, ident)
+    (out / "learning.json").write_text(json.dumps(_clean(d), indent=1))
+    _plot(d, out)
+    p = ControllerParams()
+    return (f"`learning = true` against the same controller without it, the twelve physical connections, 8000 rpm, "
+            f"700 N, 20 us, on the FMUs' cores (camless_fmu.studies.cycles); gain {p.learning_gain:g}, lead "
+            f"{p.learning_lead} samples, Q-filter corner {p.learning_cutoff:g} Hz, forgetting "
+            f"{p.learning_forgetting:g} (docs/model.md 5.11).\n\n" + _text(d, n_plants, soak))
