@@ -233,3 +233,31 @@ def test_fmu_state_carries_the_learning(fmu_dir):
     without = master(False).run(0.03, record=rec)
     assert np.array_equal(full["hydraulic.x_v"][:750], without["hydraulic.x_v"][:750])
     assert not np.array_equal(full["hydraulic.x_v"][750:1500], without["hydraulic.x_v"][750:1500])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_compiled_and_python_learning_give_the_same_trajectory(scheme):
+    """Five cycles with learning, once with the compiled step path and once with the Python
+    modules: the same valve trajectory and the same correction, to the bit."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from camless_fmu import _compiled
+
+    if _compiled.pure_requested() or not _compiled.compiled_modules():
+        pytest.skip("the compiled step path is not in use")
+    code = ("import json; from camless_fmu.studies.cycles import run_cycles; "
+            f"r = run_cycles(5, {scheme!r}, params={{'controller': {{'learning': True}}}}, traces=True); "
+            "print(json.dumps([r['cycles'][-1]['x_v'], r['host'].controller.learner.u]))")
+    out = []
+    for pure in (False, True):
+        env = {k: v for k, v in os.environ.items() if k != "CAMLESS_FMU_PURE"}
+        if pure:
+            env["CAMLESS_FMU_PURE"] = "1"
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+        assert r.returncode == 0, r.stderr
+        out.append(json.loads(r.stdout))
+    assert out[0] == out[1]

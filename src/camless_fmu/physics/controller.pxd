@@ -1,5 +1,6 @@
 # Compiled declarations of controller.py (see camless_fmu/_compiled.py).
 cimport cython
+from camless_fmu.physics.learning cimport CycleLearning
 from camless_fmu.physics.observer cimport FlowDisturbanceObserver
 from camless_fmu.physics.params.views cimport ControllerParamsView, ModelView
 from camless_fmu.physics.phases cimport Additions, LawGains, SampleData
@@ -9,7 +10,7 @@ from camless_fmu.physics.timing cimport LoopTiming
 cdef class CascadeController(Sampled):
     cdef public object x_land, meas_prev, p_charge, _dob_nv, v_ref_prev, phase
     cdef public FlowDisturbanceObserver dob
-    cdef public object learner
+    cdef public CycleLearning learner
     cdef public LawGains g
     cdef public Additions on
     cdef public SampleData s
