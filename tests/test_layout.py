@@ -125,7 +125,8 @@ def test_fmu_archive_holds_only_what_it_imports(fmu_dir, name, tmp_path):
     assert (tmp_path / "resources" / f"{name}.py").read_text() == script(name)   # the script as written
     for forbidden in ("cosim/", "studies/", "analysis/", "cli.py", "registry.py", "build.py"):
         assert not any(forbidden in s for s in shipped), (name, forbidden)
-    assert size < 220_000, f"{name}: {size} bytes of Python in the resources"   # measured 128-203 kB
+    # measured 128-230 kB (the cascade controller's carry its learning, physics/learning.py)
+    assert size < 250_000, f"{name}: {size} bytes of Python in the resources"
     import importlib.machinery
 
     sources = [s for s in shipped if s.endswith(".py")]
