@@ -34,9 +34,9 @@ def test_cosimulation_reproduces_the_monolithic_loop(fmu_dir):
 
 @pytest.mark.slow
 def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir):
-    """The paper's laws (no switching on measurements) show the order; the default controller's
+    """The model-based law (no switching on measurements) shows the order; the default controller's
     coupling error at 20 us stays small (docs/results.md, coupling report)."""
-    from camless_fmu.analysis.reports import PAPER_LAW
+    from camless_fmu.analysis.reports import MODEL_BASED
     from camless_fmu.physics.params import ControllerParams
 
     def errors(ctrl, steps):
@@ -50,7 +50,7 @@ def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir)
             out[h] = np.abs(r["hydraulic.x_v"][::k] - ref["x_v"]).max() / LIFT
         return out
 
-    errs = errors(PAPER_LAW, (20e-6, 10e-6, 5e-6))
+    errs = errors(MODEL_BASED, (20e-6, 10e-6, 5e-6))
     # the figures: the coupling table of `camless-fmu report coupling` (docs/results/coupling.md)
     assert errs[20e-6] < 0.005
     assert errs[20e-6] > errs[10e-6] > errs[5e-6]
