@@ -56,10 +56,6 @@ def child_runs(n: int, fmus: str, reuse: bool):
     out = _summary(rss, f"{n} runs of run_scenario in one process, {'kept' if reuse else 'new'} FMU instances")
     out["wall_time"] = time.perf_counter() - t0
     print("JSON " + json.dumps(out), flush=True)
-    from camless_fmu.cosim.slaves import remove_extracted
-
-    remove_extracted()
-    os._exit(0)
 
 
 def sweep_points(n: int, fmus: str) -> dict:
@@ -108,7 +104,3 @@ def main():
 
 if __name__ == "__main__":
     main()
-    from camless_fmu.cosim.slaves import remove_extracted
-
-    remove_extracted()
-    os._exit(0)

@@ -40,6 +40,31 @@ def test_libcosim_gets_the_parameters(fmu_dir):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("engine", ["ecos", "ssp", "fmu-container"])
+def test_the_other_jacobi_hosts_get_the_parameters_and_run_the_loop(fmu_dir, engine):
+    """Vico/ecos, fmpy's simulate_ssp and the FMU Container: the physical wiring, a Real and a
+    Boolean parameter reach the FMUs (the profile's lift; the paper's law, whose valve stays
+    open), and the default loop lands."""
+    from camless_fmu.studies.hosts import ENGINES
+
+    run = ENGINES[engine][0]
+    rec = ["lift.x_v_ref", "hydraulic.x_v"]
+    system = default_system(fmu_dir)
+    system.component("lift").parameters.update(lift=5e-3)
+    r = run(system, 0.015, record=rec)
+    assert r.status == "complete"
+    assert r["lift.x_v_ref"].max() == pytest.approx(5e-3, rel=1e-3)
+    event = r["lift.x_v_ref"] > 0      # (simulate_ssp's zero inputs of the first step lift the valve
+    #                                      by 0.15 mm before the event: docs/results.md, hosts)
+    assert np.abs(r["hydraulic.x_v"] - r["lift.x_v_ref"])[event].max() < 0.02 * 5e-3
+    assert abs(r["hydraulic.x_v"][-1]) < 1e-6          # landed
+    paper = default_system(fmu_dir)
+    paper.component("controller").parameters.update(paper_law=True)
+    p = run(paper, 0.015, record=rec)
+    assert np.abs(p["hydraulic.x_v"] - r["hydraulic.x_v"]).max() > 1e-4   # another law ran
+
+
+@pytest.mark.slow
 def test_any_scenario_runs_through_libcosim(fmu_dir, tmp_path):
     out = run_scenario(scenario_from_dict({"name": "lc", "parameters": {"lift": {"rpm": 7000.0}}}),
                        out_dir=tmp_path, fmu_dir=fmu_dir, engine="libcosim")

@@ -46,7 +46,7 @@ def host_quotes(data: dict) -> dict:
 
 def controllers_quotes(data: dict) -> dict:
     """The cascade's events at 8000 and 7000 rpm (``camless-fmu report controllers``)."""
-    a, b = (data[f"{rpm} cascade, Backward Euler"] for rpm in (8000, 7000))
+    a, b = (data[f"{rpm} default controller, BE, default eta"] for rpm in (8000, 7000))
     return {"events": f"The cascade at 8000 and 7000 rpm: {_error(a)} and {_error(b)} of the lift, landing at "
                       f"{_landing(a)} and {_landing(b)} m/s (`camless-fmu report controllers`)."}
 

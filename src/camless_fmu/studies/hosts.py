@@ -100,6 +100,19 @@ def _container_name(name: str) -> str:
     return name.replace(".", "__")
 
 
+def _start_text(fmu, name: str, value) -> str:
+    """A start value as the FMU Container reads it: a Boolean as ``true``/``false`` (it refuses
+    ``1``), an Integer without a fraction, a Real as it is."""
+    from fmpy import read_model_description
+
+    kind = {v.name: v.type for v in read_model_description(str(fmu), validate=False).modelVariables}.get(name)
+    if kind == "Boolean":
+        return "true" if float(value) else "false"
+    if kind in ("Integer", "Enumeration"):
+        return str(int(round(float(value))))
+    return str(value)
+
+
 def build_fmu_container(system: System, out, step: float = 20e-6, record=(), sequential: bool = False) -> Path:
     """The system as one FMU of Renault's FMU Container; ``record`` names (``comp.var``) become its
     outputs ``comp__var``. Parameter values of the system are set as start values of the embedded FMUs."""
@@ -122,7 +135,7 @@ def build_fmu_container(system: System, out, step: float = 20e-6, record=(), seq
             comp, var = name.split(".", 1)
             rows.append(f"OUTPUT;{files[comp]};{var};;{_container_name(name)}")
         for c in system.components:
-            rows += [f"START;{files[c.name]};{k};{v};" for k, v in c.parameters.items()]
+            rows += [f"START;{files[c.name]};{k};{_start_text(c.source, k, v)};" for k, v in c.parameters.items()]
         built = make_container(rows, tmp, "system", step, sequential)
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(built, out)
@@ -171,6 +184,18 @@ def run_fmu_container(system: System, stop_time: float, step: float = 20e-6, rec
                   wall_time=_time.perf_counter() - wall, steps_done=len(times) - 1)
 
 
+def _parameter_set(system: System):
+    """The system's parameters as an fmpy ``ParameterSet``: ``simulate_ssp`` does not read the
+    SSD's parameter bindings, it takes the values as an argument."""
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    ps = ParameterSet(name="system")
+    for c in system.components:
+        for k, v in c.parameters.items():
+            ps.parameters.append(Parameter(name=f"{c.name}.{k}", type="Real", value=v))
+    return ps
+
+
 def run_ssp(system: System, stop_time: float, step: float = 20e-6, record=None) -> Result:
     """Write the system as an SSP (its connections: the physical wiring) and run it in
     ``fmpy.ssp.simulate_ssp`` (Jacobi; every connection starts at 0 in the first step)."""
@@ -184,7 +209,7 @@ def run_ssp(system: System, stop_time: float, step: float = 20e-6, record=None) 
         ssp = write_ssp(system, Path(tmp) / "system.ssp")
         wall = _time.perf_counter()
         try:
-            r = simulate_ssp(str(ssp), stop_time=n * step, step_size=step)
+            r = simulate_ssp(str(ssp), stop_time=n * step, step_size=step, parameter_set=_parameter_set(system))
         except Exception as e:  # noqa: BLE001 - fmpy raises plain exceptions
             raise MasterError(f"fmpy.ssp.simulate_ssp failed: {e}") from None
     names = r.dtype.names
