@@ -111,10 +111,11 @@ def test_no_document_quotes_a_closed_loop_figure_no_run_recorded(doc):
 
 
 def test_the_check_finds_a_figure_no_run_recorded(tmp_path):
-    """The last release's sentence of the import guide against this release's recorded runs."""
+    """The last release's sentence of the import guide (with the stamp ports wired) against this
+    release's recorded runs."""
     errors, _ = _recorded_figures(EVENTS)
-    old = "Gauss-Seidel controller first 0.41 %, lift profile first 0.25 %, Jacobi 0.67 %"
-    assert [m.group(1) for m in FIGURE.finditer(old) if m.group(1) not in errors] == ["0.41", "0.25", "0.67"]
+    old = "Gauss-Seidel controller first 0.23 %, lift profile first 0.26 %, Jacobi 0.49 %"
+    assert [m.group(1) for m in FIGURE.finditer(old) if m.group(1) not in errors] == ["0.23", "0.26", "0.49"]
 
 
 def test_a_report_writes_the_sentences_that_quote_it(tmp_path):

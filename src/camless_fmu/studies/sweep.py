@@ -20,6 +20,7 @@ the plots of the error against each swept quantity are drawn from the rows by
 
 from __future__ import annotations
 
+
 import hashlib
 import itertools
 import json
@@ -117,6 +118,11 @@ def _quiet_cluster_logs():
     return saved
 
 
+#: entries the local cluster's workers keep of their task transitions (measured: 3 MB of growth
+#: over 600 points with 10, 6.5-8.5 MB with 100 to the default 10,000)
+WORKER_LOG_LENGTH = 10
+
+
 def _batch_size(n: int, workers: int) -> int:
     """Points per task: tasks enough to keep every worker busy to the end and the table streamed
     often, few enough that the scheduler's cost per task stays small against the points'."""
@@ -168,10 +174,16 @@ def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, schedule
             else:
                 from camless_fmu.studies import worker_path
 
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None,
-                                       silence_logs=logging.INFO if verbose else logging.WARNING,
-                                       preload=[worker_path.__file__])
+                # a worker's logs of its task transitions (10,000 entries by default, each holding
+                # the task's data) grow by about 10 kB a point until full: they read as a leak
+                import dask
+
+                with dask.config.set({"distributed.admin.low-level-log-length": WORKER_LOG_LENGTH,
+                                      "distributed.admin.log-length": WORKER_LOG_LENGTH}):
+                    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                           dashboard_address=None,
+                                           silence_logs=logging.INFO if verbose else logging.WARNING,
+                                           preload=[worker_path.__file__])
                 client = Client(cluster)
             n_workers = check_workers(client)
             shipped = client.scatter(blobs, broadcast=True)
