@@ -18,7 +18,7 @@ _EXTRACT_LOCK = threading.Lock()
 
 def remove_extracted() -> None:
     """Remove the folders :func:`extracted` and :func:`process_temp_dir` made (registered to
-    run at exit; call it before ``os._exit``)."""
+    run at exit)."""
     for d in [*_EXTRACTED.values(), *_TEMP_DIRS]:
         shutil.rmtree(d, ignore_errors=True)
     _EXTRACTED.clear()
