@@ -58,13 +58,9 @@ def test_coupling_error_converges_against_the_tightly_coupled_reference(fmu_dir)
 
 
 def _fmpy_parameter_set(system):
-    from fmpy.ssp.ssd import Parameter, ParameterSet
+    from camless_fmu.studies.hosts import _parameter_set
 
-    ps = ParameterSet(name="scenario")
-    for c in system.components:
-        for k, v in c.parameters.items():
-            ps.parameters.append(Parameter(name=f"{c.name}.{k}", type="Real", value=v))
-    return ps
+    return _parameter_set(system)
 
 
 @pytest.mark.slow

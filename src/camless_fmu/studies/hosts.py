@@ -100,12 +100,9 @@ def _container_name(name: str) -> str:
     return name.replace(".", "__")
 
 
-def _start_text(fmu, name: str, value) -> str:
+def _start_text(kind: str | None, value) -> str:
     """A start value as the FMU Container reads it: a Boolean as ``true``/``false`` (it refuses
-    ``1``), an Integer without a fraction, a Real as it is."""
-    from fmpy import read_model_description
-
-    kind = {v.name: v.type for v in read_model_description(str(fmu), validate=False).modelVariables}.get(name)
+    ``1``), an Integer without a fraction, a Real as it is (``kind``: the variable's type)."""
     if kind == "Boolean":
         return "true" if float(value) else "false"
     if kind in ("Integer", "Enumeration"):
@@ -117,6 +114,8 @@ def build_fmu_container(system: System, out, step: float = 20e-6, record=(), seq
     """The system as one FMU of Renault's FMU Container; ``record`` names (``comp.var``) become its
     outputs ``comp__var``. Parameter values of the system are set as start values of the embedded FMUs."""
     import importlib.util
+
+    from fmpy import read_model_description
 
     if importlib.util.find_spec("fmu_manipulation_toolbox") is None:
         raise MasterError("the FMU Container is not installed; pip install fmu-manipulation-toolbox")
@@ -135,7 +134,8 @@ def build_fmu_container(system: System, out, step: float = 20e-6, record=(), seq
             comp, var = name.split(".", 1)
             rows.append(f"OUTPUT;{files[comp]};{var};;{_container_name(name)}")
         for c in system.components:
-            rows += [f"START;{files[c.name]};{k};{_start_text(c.source, k, v)};" for k, v in c.parameters.items()]
+            kinds = {v.name: v.type for v in read_model_description(str(c.source), validate=False).modelVariables}
+            rows += [f"START;{files[c.name]};{k};{_start_text(kinds.get(k), v)};" for k, v in c.parameters.items()]
         built = make_container(rows, tmp, "system", step, sequential)
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(built, out)

@@ -13,7 +13,6 @@ after a fatal error, before the next point runs.
 from __future__ import annotations
 
 import os
-import sys
 import resource
 import tempfile
 import time as _time
@@ -109,25 +108,7 @@ def run_shipped_point(point: dict, blobs: dict, digest: str, **kw) -> dict:
 def run_shipped_points(batch: list, blobs: dict, digest: str, **kw) -> list:
     """``[(index, point), ...]`` -> ``[(index, row), ...]``: a task of several points."""
     fmu_dir = str(worker_fmu_dir(blobs, digest))
-    out = [(i, run_point(p, fmu_dir, **kw)) for i, p in batch]
-    _trim()
-    return out
-
-
-def _trim() -> None:
-    """Collect the cycles of the batch and hand the allocator's free memory back to the system
-    (glibc keeps freed blocks of the task threads' arenas; ``malloc_trim`` returns them)."""
-    import ctypes
-    import ctypes.util
-    import gc
-
-    gc.collect()
-    name = ctypes.util.find_library("c")
-    if name and sys.platform.startswith("linux"):
-        try:
-            ctypes.CDLL(name).malloc_trim(0)
-        except (OSError, AttributeError):
-            pass
+    return [(i, run_point(p, fmu_dir, **kw)) for i, p in batch]
 
 
 def warm_up(blobs: dict, digest: str, controller: str = "CascadeController", step: float = 20e-6,
