@@ -81,6 +81,20 @@ def test_no_module_over_about_400_lines():
     assert not long, long
 
 
+def test_the_controllers_parts_are_small():
+    """The controller is the paper's law and named parts: no function of its modules longer than
+    about 50 lines (the phases, the learning and the sampling included)."""
+    long = {}
+    for name in ("controller", "phases", "sampling", "learning", "timing", "observer"):
+        tree = ast.parse((PKG / "physics" / f"{name}.py").read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > 55:
+                    long[f"{name}.{node.name}"] = n
+    assert not long, long
+
+
 def test_each_fmu_is_declared_once_and_its_script_written_from_it():
     """``FMUS`` is the one list of the FMUs: the specs are looked up from it (a name that is not
     its spec's model name is refused), and the build writes each FMU's script from it (no script
