@@ -109,10 +109,10 @@ class ControllerParams(_DriveParams):
                        "it in the next events (docs/model.md 5.11; off: every event as the first)", kind="bool")
     learning_gain: float = P(1.0, "", 0, 2, "learning gain gamma of the update: the part of an event's error that "
                              "corrects the next event's reference")
-    learning_lead: int = P(12, "", 0, 200, "lead m of the update, in samples: the error m samples later corrects "
+    learning_lead: int = P(15, "", 0, 200, "lead m of the update, in samples: the error m samples later corrects "
                            "the reference of a sample (the outer loop's lag from its reference to the valve)",
                            kind="int")
-    learning_cutoff: float = P(2000.0, "Hz", 0, 1e5, "corner frequency of the zero-phase Q-filter of the update "
+    learning_cutoff: float = P(4000.0, "Hz", 0, 1e5, "corner frequency of the zero-phase Q-filter of the update "
                                "(what is faster is learned less, and not at all far above it)", lo_open=True)
     learning_forgetting: float = P(0.02, "", 0, 1, "forgetting factor f: the part of the learned correction that "
                                    "each event drops unless its error renews it")
