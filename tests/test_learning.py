@@ -195,14 +195,17 @@ def test_reset_clears_the_learning():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme, bound", [("gauss-seidel", 0.0015), ("jacobi", 0.007)])
-def test_learning_in_closed_loop(scheme, bound):
+@pytest.mark.parametrize("scheme, bound, land", [("gauss-seidel", 0.001, 0.05), ("jacobi", 0.005, 0.1)])
+def test_learning_in_closed_loop(scheme, bound, land):
     """The first cycle is that of the controller without learning, to the bit; the later ones
-    track better, the valve lands in each, and the learned correction stays bounded."""
+    track better, the valve lands in each, and the learned correction stays bounded. Under
+    Gauss-Seidel from cycle 10 within the learning issue's targets, 0.1 % of the lift and
+    0.05 m/s (report learning); under Jacobi within 0.5 % (the target, 0.2 %, is not met)."""
     on = run_cycles(12, scheme, params={"controller": {"learning": True}}, traces=True)["cycles"]
     off = run_cycles(2, scheme, params={"controller": {"learning": False}}, traces=True)["cycles"]
     assert on[0]["x_v"] == off[0]["x_v"]
     assert all(c["landing"] is not None and c["landing"] < 0.1 for c in on)
+    assert all(c["landing"] <= land for c in on[9:])
     assert max(c["error"] for c in on[9:]) < bound < off[1]["error"]
     assert all(c["learned"] < 100e-6 for c in on)
 
