@@ -240,6 +240,28 @@ def test_fmu_state_carries_the_learning(fmu_dir):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_the_report_host_and_the_fmus_through_the_master_learn_alike(fmu_dir, scheme):
+    """The learning report steps the FMUs' cores through their adapters (studies.cycles); the
+    FMUs through this master, on the twelve physical connections with learning on, give the same
+    valve trajectory over three cycles, to the bit: the report's figures are the FMUs'."""
+    import dataclasses
+
+    from camless_fmu.studies.runner import run_scenario
+    from camless_fmu.studies.scenario import SCENARIO_DIR, load_scenario
+
+    sc = dataclasses.replace(load_scenario(SCENARIO_DIR / "exhaust-8000rpm.toml"), name="learning-alike",
+                             scheme=scheme, cycles=3.0)
+    fmus = np.asarray(run_scenario(sc, fmu_dir=fmu_dir, write=False,
+                                   overrides={"controller.learning": True}).result.signals["hydraulic.x_v"])
+    cores = run_cycles(3, scheme, params={"controller": {"learning": True}}, traces=True)["cycles"]
+    x = np.concatenate([np.asarray(c["x_v"]) for c in cores])
+    assert len(fmus) == len(x) + 1            # the master records t = 0 too
+    assert np.array_equal(fmus[1:], x)
+    assert cores[2]["error"] < cores[0]["error"]   # and it has learned
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
 def test_compiled_and_python_learning_give_the_same_trajectory(scheme):
     """Five cycles with learning, once with the compiled step path and once with the Python
     modules: the same valve trajectory and the same correction, to the bit."""
