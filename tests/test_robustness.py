@@ -128,6 +128,20 @@ def test_gas_draw_is_seeded_bounded_and_survives_a_restart():
     assert twin.F_gas == plant.F_gas == pytest.approx(700.0 * scales[3])
 
 
+def test_the_in_flight_error_leaves_out_the_first_and_last_2_percent_of_the_lift():
+    """A known answer: a valve 30 um above a reference that ends on the seat (a landing margin)
+    and 10 um off at mid-lift. The error over the event is the 30 um, the error in flight (the
+    reference above 2 % of the 8 mm lift, as physical_loop.py counts) the 10 um."""
+    from camless_fmu.cosim.result import Result
+
+    ref = np.array([0.0, 1e-6, 4e-3, 8e-3, 4e-3, 1e-6, 0.0])
+    x = np.array([0.0, 31e-6, 4e-3 - 10e-6, 8e-3, 4e-3, 31e-6, 0.0])
+    m = metrics(Result(time=np.arange(7) * 20e-6, signals={"lift.x_v_ref": ref, "hydraulic.x_v": x}, units={}))
+    assert m["max_position_error"] == pytest.approx(30e-6)
+    assert m["max_position_error_rel"] == pytest.approx(30e-6 / 8e-3)
+    assert m["max_position_error_in_flight_rel"] == pytest.approx(10e-6 / 8e-3)
+
+
 def test_cycle_metrics_split_a_run_by_cycle(fmu_dir):
     res = _run(fmu_dir, {}, cycles=3.0)
     per = cycle_metrics(res, 120.0 / 8000.0)

@@ -89,7 +89,9 @@ def cmd_run(a):
         landing = (f"seating velocity {m['seating_velocity']:.3f} m/s" if m.get("landed", True)
                    else f"not landed (residual lift {m['residual_lift'] * 1e6:.1f} um)")
         print(f"position   max error {m['max_position_error'] * 1e6:.1f} um = "
-              f"{100 * m['max_position_error_rel']:.2f} % of the lift; {landing}")
+              f"{100 * m['max_position_error_rel']:.2f} % of the lift "
+              f"({100 * m['max_position_error_in_flight_rel']:.2f} % while the reference is above 2 % of it); "
+              f"{landing}")
     if "V_in_max" in m:
         print(f"drive      V_in {m['V_in_min']:.1f} .. {m['V_in_max']:.1f} V; force at the piezo up to "
               f"{m.get('F_load_peak', float('nan')):.1f} N with {m.get('F_gas_peak', float('nan')):.0f} N gas force")

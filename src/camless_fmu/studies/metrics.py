@@ -26,7 +26,12 @@ def _longest_at_extreme(t, V) -> float:
 
 
 def metrics(res: Result, lift: float | None = None) -> dict:
-    """Tracking and force figures of a run (SI units)."""
+    """Tracking and force figures of a run (SI units).
+
+    ``max_position_error`` counts every sample in which the reference is above zero (so the
+    landing margins, which keep the valve above a reference that ends on the seat on purpose,
+    count); ``max_position_error_in_flight_rel`` only those in which it is above 2 % of the lift,
+    as ``../shared/tools/physical_loop.py`` and the cycle reports count."""
     s = res.signals
     out = {}
     if "hydraulic.x_v" in s and "lift.x_v_ref" in s and len(res.time):
@@ -35,6 +40,9 @@ def metrics(res: Result, lift: float | None = None) -> dict:
         lift = lift or float(np.nanmax(s["lift.x_v_ref"])) or 1.0
         out["max_position_error"] = float(np.nanmax(np.abs(e[event]))) if event.any() else 0.0
         out["max_position_error_rel"] = out["max_position_error"] / lift
+        flight = s["lift.x_v_ref"] > 0.02 * lift
+        out["max_position_error_in_flight_rel"] = (float(np.nanmax(np.abs(e[flight]))) / lift
+                                                   if flight.any() else 0.0)
         out["max_position_error_any"] = float(np.nanmax(np.abs(e)))
         out["lift"] = float(np.nanmax(s["hydraulic.x_v"]))
     if "hydraulic.v_v" in s and "lift.v_v_ref" in s:
