@@ -131,7 +131,7 @@ def test_gas_draw_is_seeded_bounded_and_survives_a_restart():
 def test_the_in_flight_error_leaves_out_the_first_and_last_2_percent_of_the_lift():
     """A known answer: a valve 30 um above a reference that ends on the seat (a landing margin)
     and 10 um off at mid-lift. The error over the event is the 30 um, the error in flight (the
-    reference above 2 % of the 8 mm lift, as physical_loop.py counts) the 10 um."""
+    reference above 2 % of the 8 mm lift, as the cycle reports count) the 10 um."""
     from camless_fmu.cosim.result import Result
 
     ref = np.array([0.0, 1e-6, 4e-3, 8e-3, 4e-3, 1e-6, 0.0])

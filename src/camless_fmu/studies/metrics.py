@@ -31,7 +31,7 @@ def metrics(res: Result, lift: float | None = None) -> dict:
     ``max_position_error`` counts every sample in which the reference is above zero (so the
     landing margins, which keep the valve above a reference that ends on the seat on purpose,
     count); ``max_position_error_in_flight_rel`` only those in which it is above 2 % of the lift,
-    as ``../shared/tools/physical_loop.py`` and the cycle reports count."""
+    as the cycle reports (:func:`camless_fmu.studies.cycles.cycle_figures`) count."""
     s = res.signals
     out = {}
     if "hydraulic.x_v" in s and "lift.x_v_ref" in s and len(res.time):
