@@ -286,3 +286,20 @@ def test_compiled_and_python_learning_give_the_same_trajectory(scheme):
         assert r.returncode == 0, r.stderr
         out.append(json.loads(r.stdout))
     assert out[0] == out[1]
+
+
+def test_harder_landings_pairs_each_plant_with_itself_without_learning():
+    from camless_fmu.analysis.learning_report import harder_landings
+
+    def rows(*landings):
+        return [dict(landing=[0.05, v]) for v in landings]
+
+    # plant 1 harder by 0.1, plant 2 not landed with learning, plant 3 softer, plant 4 unlanded both ways
+    n, worst = harder_landings(rows(0.03, 0.2, None, 0.01, None), rows(0.03, 0.1, 0.5, 0.02, None))
+    assert n == 2
+    assert worst[0] == 2 and worst[1] == 0.5 and math.isinf(worst[2])
+    assert harder_landings(rows(0.01, 0.02), rows(0.01, 0.03)) == (0, None)
+    # cycle 0 rather than the last
+    assert harder_landings(rows(0.1), rows(0.2), k=0) == (0, None)
+    with pytest.raises(ValueError, match="2 plants with learning, 1 without"):
+        harder_landings(rows(0.1, 0.2), rows(0.1))

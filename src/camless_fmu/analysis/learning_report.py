@@ -10,6 +10,8 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
   50 cycles;
 * a change of engine speed within the run, 8000 -> 6000 -> 8000 rpm, 10 cycles each;
 * 1000 cycles (soak): the error and the norm of the learned correction;
+* under Jacobi, the learning gain and the Q-filter's corner against the nominal figure and the
+  Monte-Carlo (the trade-off the defaults sit on);
 * the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
   transfer from the correction to the valve measured on the nominal plant and on the first
   plants of the Monte-Carlo, both schemes (a correction pulse in one event against the same
@@ -36,12 +38,14 @@ from camless_fmu.analysis.robustness import draw_plants  # noqa: E402
 from camless_fmu.physics.params import ControllerParams  # noqa: E402
 from camless_fmu.studies.cycles import run_cycles  # noqa: E402
 
-__all__ = ["report_learning", "convergence_bound", "measured_transfer", "SCHEMES"]
+__all__ = ["report_learning", "convergence_bound", "measured_transfer", "harder_landings", "SCHEMES"]
 
 SCHEMES = (("Gauss-Seidel, controller first", "gauss-seidel"), ("Jacobi", "jacobi"))
 ON, OFF = {"learning": True}, {"learning": False}
 GAS = {"gas_variation": 0.3, "gas_seed": 1}
 SPEEDS = [8000.0] * 10 + [6000.0] * 10 + [8000.0] * 10
+#: (gain, Q-filter corner [Hz]) measured under Jacobi beside the defaults
+JACOBI_GAINS = ((0.5, 2000.0), (0.5, 1000.0), (1.0, 1000.0))
 
 
 def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = None) -> dict:
@@ -166,6 +170,33 @@ def _mc_stats(rows, k) -> dict:
                 not_landed=int(sum(math.isinf(x) for x in land)))
 
 
+def harder_landings(on: list, off: list, k: int = -1):
+    """The plants whose landing in cycle ``k`` is harder with learning (``on``) than without it
+    (``off``, the same plants in the same order; not landed counts as infinitely hard): their
+    number, and the worst as (plant index, landing without, landing with) or None."""
+    if len(on) != len(off):
+        raise ValueError(f"{len(on)} plants with learning, {len(off)} without")
+    worst, n = None, 0
+    for i, (a, b) in enumerate(zip(on, off)):
+        with_, without = _land(a["landing"][k]), _land(b["landing"][k])
+        if with_ > without:
+            n += 1
+            if worst is None or with_ - without > worst[2] - worst[1]:
+                worst = (i, without, with_)
+    return n, worst
+
+
+def _jacobi_gains(n_plants: int) -> list:
+    """Nominal (20 cycles) and Monte-Carlo (12 cycles) under Jacobi at each of :data:`JACOBI_GAINS`."""
+    plants = draw_plants(200)[:n_plants]
+    out = []
+    for gain, corner in JACOBI_GAINS:
+        c = dict(ON, learning_gain=gain, learning_cutoff=corner)
+        out.append(dict(gain=gain, corner=corner, nominal=_run(20, "jacobi", c),
+                        monte_carlo=[_run(12, "jacobi", c, plant=p) for p in plants]))
+    return out
+
+
 def _collect(n_plants, soak, ident) -> dict:
     d = {"nominal": {}, "gas": {}, "speed": {}, "soak": {}}
     for _, scheme in SCHEMES:
@@ -174,11 +205,20 @@ def _collect(n_plants, soak, ident) -> dict:
         d["speed"][scheme] = {w: _run(len(SPEEDS), scheme, c, rpm=SPEEDS) for w, c in (("on", ON), ("off", OFF))}
         d["soak"][scheme] = _run(soak, scheme, ON)
     d["monte_carlo"] = _monte_carlo(n_plants, 12)
+    d["jacobi_gains"] = _jacobi_gains(n_plants)
     d["convergence"] = _convergence(ident)
     return d
 
 
 # -- the text -----------------------------------------------------------------------------------
+def _harder(on, off) -> str:
+    n, w = harder_landings(on, off)
+    if w is None:
+        return "0"
+    fmt = lambda v: "not landed" if math.isinf(v) else f"{v:.2f}"  # noqa: E731
+    return f"{n} (plant {w[0]}: {fmt(w[1])} -> {fmt(w[2])})"
+
+
 def _cell(e, land) -> str:
     return f"{100 * e:.3f} / " + ("not landed" if land is None else f"{land:.3f}")
 
@@ -212,11 +252,31 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
             worse = sum(x["error"][-1] > x["error"][0] for x in r)
             rows.append([label, "learning" if w == "on" else "without", f"{100 * c1['p95']:.2f}",
                          f"{100 * c12['p50']:.2f}", f"{100 * c12['p95']:.2f}", f"{100 * c12['max']:.2f}",
-                         f"{c12['landing_p95']:.3f}", c12["not_landed"], worse])
+                         f"{c12['landing_p95']:.3f}", c12["not_landed"], worse,
+                         _harder(mc[s]["on"], mc[s]["off"]) if w == "on" else ""])
     t += (f"\n### Monte-Carlo: the robustness report's first {n_plants} plants, 12 cycles each\n\n"
           + _table(["scheme", "", "cycle 1 error p95 [%]", "cycle 12 error p50 [%]", "p95 [%]", "max [%]",
                     "cycle 12 landing p95 [m/s]", "cycle 12 not landed", "plants whose cycle 12 is worse than "
-                    "their cycle 1"], rows))
+                    "their cycle 1", "plants whose cycle-12 landing is harder than without learning (the worst: "
+                    "plant, without -> with [m/s])"], rows))
+    rows = []
+    base = dict(gain=ControllerParams().learning_gain, corner=ControllerParams().learning_cutoff,
+                nominal=nom["jacobi"]["on"], monte_carlo=mc["jacobi"]["on"])
+    for g in [base] + d["jacobi_gains"]:
+        r, n = g["monte_carlo"], g["nominal"]
+        c12 = _mc_stats(r, -1)
+        rows.append([f"{g['gain']:g}", f"{g['corner']:g}" + (" (default)" if g is base else ""),
+                     f"{100 * max(n['error'][9:]):.3f} / {max(map(_land, n['landing'][9:])):.3f}",
+                     f"{100 * c12['p95']:.2f}", f"{c12['landing_p95']:.3f}",
+                     sum(x["error"][-1] > x["error"][0] for x in r), _harder(r, mc["jacobi"]["off"]),
+                     sum(v is None for x in r for v in x["landing"])])
+    t += (f"\n### Jacobi: the learning gain and the Q-filter's corner (the same {n_plants} plants, 12 cycles)\n\n"
+          "The first row is the Monte-Carlo above; docs/model.md 5.11 discusses the trade-off.\n\n"
+          + _table(["gain", "corner [Hz]", "nominal from cycle 10: error [%] / landing [m/s]",
+                    "Monte-Carlo cycle 12 error p95 [%]", "landing p95 [m/s]",
+                    "plants whose cycle 12 is worse than their cycle 1",
+                    "plants landing harder than without learning (the worst)", "cycles not landed (of "
+                    f"{12 * n_plants})"], rows))
     rows = []
     for k in range(12):
         rows.append([k + 1] + [f"{100 * _mc_stats(mc[s][w], k)['p95']:.2f} / {_mc_stats(mc[s][w], k)['landing_p95']:.3f}"
