@@ -74,6 +74,35 @@ def test_hysteresis_switching_follows_the_band_with_a_deadband():
     assert c._compensate(20.0) == pytest.approx(20.0 + Vh) and c.q == 1   # and no flip after it
 
 
+
+@pytest.mark.parametrize("settle", [0.0, 0.5e-3])
+def test_the_hold_integral_runs_within_its_band_only_after_hold_settle(settle):
+    """Within the band (the servo drifted less than half the hold opening towards opening) the
+    hold integral stands still, unless the valve has been held for ``hold_settle``: then it runs
+    at ``hold_integral`` of the rate in flight, e_hold += hold_integral Ts e. Outside the band
+    it runs from the first held sample either way, and the count starts again with each hold."""
+    p = ControllerParams(hold_settle=settle)
+    c = CascadeController(p)
+    n = round(settle / p.Ts)
+    assert c.holding and c.held == 0
+    e_in = -0.25 * p.hold_opening / c.m.W      # towards opening, within half the hold opening
+    for k in range(1, 40):
+        before = c.e_hold
+        c._integrate_inner(e_in)
+        assert c.held == k
+        runs = settle > 0.0 and k > n
+        assert c.e_hold == (before + p.hold_integral * p.Ts * e_in if runs else before)
+    e_out = -0.75 * p.hold_opening / c.m.W     # outside the band: runs from the start
+    c.holding = False
+    c._integrate_inner(0.0)
+    assert c.held == 0 and c.e_hold == 0.0
+    c.holding = True
+    c._integrate_inner(e_out)
+    assert c.held == 1 and c.e_hold == p.hold_integral * p.Ts * e_out
+    c._integrate_inner(e_in)
+    assert c.e_hold == p.hold_integral * p.Ts * e_out        # within the band, held 2 samples only
+
+
 # -- closed loop on the co-simulated FMUs -----------------------------------------------------------
 def run(fmu_dir, controller="CascadeController", **params):
     s = default_system(fmu_dir, controller=controller)

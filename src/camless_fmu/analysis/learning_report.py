@@ -10,8 +10,9 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
   50 cycles;
 * a change of engine speed within the run, 8000 -> 6000 -> 8000 rpm, 10 cycles each;
 * 1000 cycles (soak): the error and the norm of the learned correction;
-* under Jacobi, the learning gain and the Q-filter's corner against the nominal figure and the
-  Monte-Carlo (the trade-off the defaults sit on);
+* other settings of the learning and of the hold (:data:`VARIANTS`: under Jacobi a lower learning
+  gain or Q-filter corner, and a hold that settles every dwell), against the nominal figure and
+  the Monte-Carlo: the trade-off the defaults sit on;
 * the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
   transfer from the correction to the valve measured on the nominal plant and on the first
   plants of the Monte-Carlo, both schemes (a correction pulse in one event against the same
@@ -44,8 +45,12 @@ SCHEMES = (("Gauss-Seidel, controller first", "gauss-seidel"), ("Jacobi", "jacob
 ON, OFF = {"learning": True}, {"learning": False}
 GAS = {"gas_variation": 0.3, "gas_seed": 1}
 SPEEDS = [8000.0] * 10 + [6000.0] * 10 + [8000.0] * 10
-#: (gain, Q-filter corner [Hz]) measured under Jacobi beside the defaults
-JACOBI_GAINS = ((0.5, 2000.0), (0.5, 1000.0), (1.0, 1000.0))
+#: (scheme, controller settings beside ``learning = true``) measured beside the defaults
+VARIANTS = (("jacobi", {"learning_gain": 0.5, "learning_cutoff": 2000.0}),
+            ("jacobi", {"learning_gain": 0.5, "learning_cutoff": 1000.0}),
+            ("jacobi", {"learning_cutoff": 1000.0}),
+            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1}),
+            ("gauss-seidel", {"hold_settle": 0.5e-3}))
 
 
 def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = None) -> dict:
@@ -186,14 +191,14 @@ def harder_landings(on: list, off: list, k: int = -1):
     return n, worst
 
 
-def _jacobi_gains(n_plants: int) -> list:
-    """Nominal (20 cycles) and Monte-Carlo (12 cycles) under Jacobi at each of :data:`JACOBI_GAINS`."""
+def _variants(n_plants: int) -> list:
+    """Nominal (20 cycles) and Monte-Carlo (12 cycles) for each of :data:`VARIANTS`."""
     plants = draw_plants(200)[:n_plants]
     out = []
-    for gain, corner in JACOBI_GAINS:
-        c = dict(ON, learning_gain=gain, learning_cutoff=corner)
-        out.append(dict(gain=gain, corner=corner, nominal=_run(20, "jacobi", c),
-                        monte_carlo=[_run(12, "jacobi", c, plant=p) for p in plants]))
+    for scheme, settings in VARIANTS:
+        c = dict(ON, **settings)
+        out.append(dict(scheme=scheme, settings=settings, nominal=_run(20, scheme, c),
+                        monte_carlo=[_run(12, scheme, c, plant=p) for p in plants]))
     return out
 
 
@@ -205,7 +210,7 @@ def _collect(n_plants, soak, ident) -> dict:
         d["speed"][scheme] = {w: _run(len(SPEEDS), scheme, c, rpm=SPEEDS) for w, c in (("on", ON), ("off", OFF))}
         d["soak"][scheme] = _run(soak, scheme, ON)
     d["monte_carlo"] = _monte_carlo(n_plants, 12)
-    d["jacobi_gains"] = _jacobi_gains(n_plants)
+    d["variants"] = _variants(n_plants)
     d["convergence"] = _convergence(ident)
     return d
 
@@ -260,23 +265,26 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                     "their cycle 1", "plants whose cycle-12 landing is harder than without learning (the worst: "
                     "plant, without -> with [m/s])"], rows))
     rows = []
-    base = dict(gain=ControllerParams().learning_gain, corner=ControllerParams().learning_cutoff,
-                nominal=nom["jacobi"]["on"], monte_carlo=mc["jacobi"]["on"])
-    for g in [base] + d["jacobi_gains"]:
-        r, n = g["monte_carlo"], g["nominal"]
+    label = dict((s, lab) for lab, s in SCHEMES)
+    base = [dict(scheme=s, settings=None, nominal=nom[s]["on"], monte_carlo=mc[s]["on"]) for s in S]
+    for g in base + d["variants"]:
+        r, n, s = g["monte_carlo"], g["nominal"], g["scheme"]
         c12 = _mc_stats(r, -1)
-        rows.append([f"{g['gain']:g}", f"{g['corner']:g}" + (" (default)" if g is base else ""),
-                     f"{100 * max(n['error'][9:]):.3f} / {max(map(_land, n['landing'][9:])):.3f}",
-                     f"{100 * c12['p95']:.2f}", f"{c12['landing_p95']:.3f}",
-                     sum(x["error"][-1] > x["error"][0] for x in r), _harder(r, mc["jacobi"]["off"]),
+        hardest = [max(map(_land, x["landing"][1:])) for x in r]
+        what = "defaults" if g["settings"] is None else ", ".join(f"{k} = {v:g}" for k, v in g["settings"].items())
+        rows.append([label[s], what, f"{100 * max(n['error'][9:]):.3f} / {max(map(_land, n['landing'][9:])):.3f}",
+                     f"{100 * c12['p95']:.2f}", f"{c12['landing_p95']:.3f}", f"{_pct(hardest, 95):.3f}",
+                     sum(x["error"][-1] > x["error"][0] for x in r), _harder(r, mc[s]["off"]),
                      sum(v is None for x in r for v in x["landing"])])
-    t += (f"\n### Jacobi: the learning gain and the Q-filter's corner (the same {n_plants} plants, 12 cycles)\n\n"
-          "The first row is the Monte-Carlo above; docs/model.md 5.11 discusses the trade-off.\n\n"
-          + _table(["gain", "corner [Hz]", "nominal from cycle 10: error [%] / landing [m/s]",
+    t += (f"\n### Other settings of the learning and of the hold (the same {n_plants} plants, 12 cycles)\n\n"
+          "With `learning = true` and the settings named; the rows \"defaults\" are the Monte-Carlo above. "
+          "docs/model.md 5.11 discusses the trade-off.\n\n"
+          + _table(["scheme", "settings", "nominal from cycle 10: error [%] / landing [m/s]",
                     "Monte-Carlo cycle 12 error p95 [%]", "landing p95 [m/s]",
+                    "p95 of each plant's hardest landing in cycles 2-12 [m/s]",
                     "plants whose cycle 12 is worse than their cycle 1",
-                    "plants landing harder than without learning (the worst)", "cycles not landed (of "
-                    f"{12 * n_plants})"], rows))
+                    "plants whose cycle-12 landing is harder than without learning (the worst)",
+                    f"cycles not landed (of {12 * n_plants})"], rows))
     rows = []
     for k in range(12):
         rows.append([k + 1] + [f"{100 * _mc_stats(mc[s][w], k)['p95']:.2f} / {_mc_stats(mc[s][w], k)['landing_p95']:.3f}"

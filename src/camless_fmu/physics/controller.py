@@ -95,9 +95,9 @@ class CascadeController(Sampled):
         self._gas_ff, self._branch_play = self.on.gas_feedforward, self.on.branch_from_play
         self.v_p_ref_prev = 0.0
         self.p_hat = self.v_hat = 0.0
-        self.x_land = None
+        self.x_land = self.meas_prev = None
         self.e_int = self.e_hold = self.ex_int = 0.0
-        self.meas_prev = None
+        self.held = 0
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
         m, p = self.m, self.p
         self.dob = FlowDisturbanceObserver(m, p.omega_dob, self.Ts, p.dob_limit * m.K_q, p.dob_order)
@@ -105,9 +105,7 @@ class CascadeController(Sampled):
         self._dob_nv = None
         self.d_hat = 0.0
         self.xp_hist = []
-        self.charging = False
-        self.F_liftoff = 0.0
-        self.p_charge = None
+        self.charging, self.F_liftoff, self.p_charge = False, 0.0, None
         self.v_ref_prev = None
         self.phase = None
         self.learner = CycleLearning(p.Ts, p.learning_gain, p.learning_lead, p.learning_cutoff, p.learning_forgetting,
@@ -116,7 +114,7 @@ class CascadeController(Sampled):
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
-              "v_hat", "y_play", "holding", "e_int", "e_hold", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
+              "v_hat", "y_play", "holding", "e_int", "e_hold", "held", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
               "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev", "timing_state", "_gas_ff", "_gas_peak")
     _PARTS = ("learner",)
 
@@ -408,13 +406,14 @@ class CascadeController(Sampled):
         (a hold that deep leaves the next lift-off a deeper chamber to charge), at
         ``hold_integral`` of the rate in flight. Between the two it stands still: the drive
         holds the rising branch, so a correction towards closing crosses the hysteresis play,
-        and an integral that reversed within the band would hunt through it. Dropped when the
-        hold ends (the error it corrects is that of the hold). Frozen at a voltage limit."""
+        and an integral that reversed within the band would hunt through it (with
+        ``hold_settle``, once held that long, ``held`` samples, it runs there too: 5.11). Dropped
+        when the hold ends (the error it corrects is that of the hold). Frozen at a voltage limit."""
+        g = self.g
+        self.held = self.held + 1 if self.holding else 0
         if self.saturated:
             return
-        g = self.g
         if not self.holding:
-            self.e_int += self.Ts * e
-            self.e_hold = 0.0
-        elif g.neg_W * e > g.half_hold or g.neg_W * e < g.neg_hold:
+            self.e_int, self.e_hold = self.e_int + self.Ts * e, 0.0
+        elif g.neg_W * e > g.half_hold or g.neg_W * e < g.neg_hold or 0 <= g.settle_after < self.held:
             self.e_hold += g.hold_rate * e

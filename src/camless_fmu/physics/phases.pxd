@@ -5,6 +5,7 @@ from camless_fmu.physics.params.views cimport ControllerParamsView
 cdef class LawGains:
     cdef public double a_m, b_m, c_m, d_m, lam2, lam_2, kappa_o, eta_o, eta_i, eta_h, kappa_i, gb_i
     cdef public double neg_c_n, neg_W, half_hold, neg_hold, hold_rate, Q_hold, two_band, W_half, A_e
+    cdef public long settle_after
 
 cdef class Additions:
     cdef public bint position_surface, inner_integral, branch_from_play, disturbance_observer, charge

@@ -37,6 +37,7 @@ class LawGains:
         self.half_hold = 0.5 * p.hold_opening
         self.neg_hold = -p.hold_opening
         self.hold_rate = p.hold_integral * p.Ts
+        self.settle_after = int(round(p.hold_settle / p.Ts)) if p.hold_settle > 0.0 else -1   # samples; -1 never
         self.Q_hold = -m.K_q * p.hold_opening
         self.two_band = 2.0 * p.seat_band
         self.W_half = m.W * 0.5
