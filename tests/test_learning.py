@@ -210,6 +210,35 @@ def test_learning_in_closed_loop(scheme, bound, land):
     assert all(c["learned"] < 100e-6 for c in on)
 
 
+def _dwell_ends(controller: dict, cycles: int = 16):
+    """Jacobi, nominal plant: each cycle's error and the held chamber pressure at its end [Pa]."""
+    ends = []
+    r = run_cycles(cycles, "jacobi", params={"controller": controller},
+                   each=lambda host, k: ends.append(host.units["hydraulic"].y["p"]))
+    return [c["error"] for c in r["cycles"]], ends
+
+
+@pytest.mark.slow
+def test_a_settled_hold_ends_the_dwells_in_one_state_and_the_jacobi_learning_settles():
+    """docs/model.md 5.11: with learning under Jacobi the hold of the defaults ends each dwell
+    at another chamber pressure (the servo anywhere within its band), and the learned cycles
+    scatter; with hold_settle (and the rising branch) the dwells end at the same pressure,
+    the model's hold pressure V_H K_q (x_SK - x_null) = -3.44 MPa, and the learned error from
+    cycle 10 stays within 0.2 % of the lift (0.196 % measured): 14 of 16 dwells end within
+    0.1 MPa of it (two not yet settled when the event came), none with the defaults."""
+    from camless_fmu.physics.params import ControllerModel
+    m = ControllerModel()
+    p_hold = -m.V_H * m.K_q * ControllerParams().hold_opening
+
+    def at_hold(p):
+        return sum(abs(x - p_hold) < 0.1e6 for x in p)
+
+    err, p = _dwell_ends({"learning": True})
+    assert max(p) - min(p) > 1e6 and at_hold(p) == 0 and max(err[9:]) > 0.003
+    err, p = _dwell_ends({"learning": True, "hold_settle": 0.5e-3, "hold_branch": 1})
+    assert at_hold(p) >= 12 and abs(p[-1] - p_hold) < 0.1e6
+    assert max(err[9:]) <= 0.002
+
 @pytest.mark.slow
 def test_fmu_state_carries_the_learning(fmu_dir):
     """The FMUs through the master with learning on: saved with fmi2GetFMUstate after five cycles,

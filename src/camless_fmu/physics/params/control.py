@@ -85,9 +85,9 @@ class ControllerParams(_DriveParams):
                              "the servo has drifted more than half the hold opening towards opening or more than "
                              "the hold opening towards closing, as a fraction of its rate in flight (0: frozen)")
     hold_settle: float = P(0.0, "s", 0, 1, "time into the hold after which the hold integral runs within its band "
-                           "too (0: never): every dwell then ends with the servo where the hold puts it, the same "
-                           "state every cycle, which the learning needs under Jacobi; the integral can then hunt "
-                           "through the hysteresis play (docs/model.md 5.11)")
+                           "too (0: never): a dwell long enough then ends with the servo where the hold puts it, "
+                           "the same state every cycle, which the learning needs under Jacobi (with hold_branch = "
+                           "1; docs/model.md 5.11 measures what it costs)")
     eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
                         "drive: the hold needs no fast correction)", lo_open=True)
     paper_law: bool = P(False, "", 0, 1, "run eqs. (35) and (62) as printed, with only the sign and misprint "
