@@ -103,6 +103,35 @@ def test_the_hold_integral_runs_within_its_band_only_after_hold_settle(settle):
     assert c.e_hold == p.hold_integral * p.Ts * e_out        # within the band, held 2 samples only
 
 
+@pytest.mark.parametrize("ramp", [0.0, 0.2e-3])
+def test_the_switching_term_ramps_to_the_rising_branch_over_hold_ramp(ramp):
+    """Eqs. (11)-(13): V_in = u + (-1)^(q+1) a/b. While the seated valve is held, ``hold_ramp``
+    limits the change of the switching term to 2 (a/b) Ts / hold_ramp per sample, so the flip
+    from the falling branch (closing) to the rising one takes hold_ramp / Ts samples; 0 flips at
+    once. In flight the term follows the branch at once either way."""
+    p = ControllerParams(hold_ramp=ramp, hold_branch=1)
+    c = CascadeController(p)
+    Vh = c.m.a_hyst / c.m.b_hyst
+    u = 40.0
+    c.holding = False
+    c.y_play = u + Vh                                # the demand falls below the band: q = 2
+    assert c._compensate(u) == u - Vh and c.q == 2
+    c.y_play = u - Vh                                # a flip in flight is a step
+    assert c._compensate(u) == u + Vh and c.q == 1
+    c.y_play = u + Vh
+    assert c._compensate(u) == u - Vh                # closing ends on the falling branch
+    c.holding = True                                 # the hold begins: q goes to the rising branch
+    n = round(ramp / p.Ts)
+    got = [c._compensate(u) - u for _ in range(n + 3)]
+    assert c.q == 1
+    if ramp == 0.0:
+        assert got == pytest.approx([Vh] * len(got), abs=1e-12)
+    else:
+        want = [min(-Vh + 2.0 * Vh * (k + 1) / n, Vh) for k in range(n + 3)]
+        assert got == pytest.approx(want, abs=1e-9)
+        assert got[n - 2] < Vh - 1e-9 and got[n - 1] == pytest.approx(Vh)   # there after n samples
+
+
 # -- closed loop on the co-simulated FMUs -----------------------------------------------------------
 def run(fmu_dir, controller="CascadeController", **params):
     s = default_system(fmu_dir, controller=controller)

@@ -332,3 +332,22 @@ def test_harder_landings_pairs_each_plant_with_itself_without_learning():
     assert harder_landings(rows(0.1), rows(0.2), k=0) == (0, None)
     with pytest.raises(ValueError, match="2 plants with learning, 1 without"):
         harder_landings(rows(0.1, 0.2), rows(0.1))
+
+
+def test_drive_limited_counts_the_saturated_samples_up_to_the_largest_error():
+    from camless_fmu.studies.cycles import LIMIT_WINDOW, cycle_figures
+
+    n, at = 200, 120
+    ref = [0.0] * 20 + [1e-3] * 160 + [0.0] * 20
+    x = [r - (5e-5 if k == at else 1e-6) * (r > 0) for k, r in enumerate(ref)]
+    v = [0.0] * n
+    sat = [False] * n
+    for k in range(at - 9, at + 20):      # ten saturated steps up to the largest error, more after it
+        sat[k] = True
+    f = cycle_figures(x, v, ref, 20e-6, sat)
+    assert f["error"] == pytest.approx(0.05)
+    assert f["drive_limited"] == pytest.approx(10 / LIMIT_WINDOW)
+    assert "drive_limited" not in cycle_figures(x, v, ref, 20e-6)
+    # the error without the flags is the same as with them, and max() picks the first of equals
+    x[at + 5] = x[at]
+    assert cycle_figures(x, v, ref, 20e-6, [True] * (at + 1) + [False] * (n - at - 1))["drive_limited"] == 1.0

@@ -11,8 +11,10 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
 * a change of engine speed within the run, 8000 -> 6000 -> 8000 rpm, 10 cycles each;
 * 1000 cycles (soak): the error and the norm of the learned correction;
 * other settings of the learning and of the hold (:data:`VARIANTS`: under Jacobi a lower learning
-  gain or Q-filter corner, and a hold that settles every dwell), against the nominal figure and
-  the Monte-Carlo: the trade-off the defaults sit on;
+  gain or Q-filter corner, a hold that settles every dwell, with the flip to the rising branch
+  ramped), against the nominal figure and the Monte-Carlo: the trade-off the defaults sit on;
+* where the drive is the limit: the Monte-Carlo's plants above 0.5 % in cycle 12 whose drive
+  voltage stood at its limit before their largest error;
 * the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
   transfer from the correction to the valve measured on the nominal plant and on the first
   plants of the Monte-Carlo, both schemes (a correction pulse in one event against the same
@@ -50,6 +52,8 @@ VARIANTS = (("jacobi", {"learning_gain": 0.5, "learning_cutoff": 2000.0}),
             ("jacobi", {"learning_gain": 0.5, "learning_cutoff": 1000.0}),
             ("jacobi", {"learning_cutoff": 1000.0}),
             ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1}),
+            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.4e-3}),
+            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.8e-3}),
             ("gauss-seidel", {"hold_settle": 0.5e-3}))
 
 
@@ -64,7 +68,8 @@ def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = 
 
 def _figures(cycles) -> dict:
     return dict(error=[c["error"] for c in cycles], landing=[c["landing"] for c in cycles],
-                learned=[c["learned"] for c in cycles], rpm=[c["rpm"] for c in cycles])
+                learned=[c["learned"] for c in cycles], rpm=[c["rpm"] for c in cycles],
+                limited=[c.get("drive_limited") for c in cycles])
 
 
 def _run(n, scheme, controller, **kw) -> dict:
@@ -72,7 +77,8 @@ def _run(n, scheme, controller, **kw) -> dict:
         return _figures(run_cycles(n, scheme, params=_sets(controller, kw.pop("plant", None),
                                                           kw.pop("hydraulic", None)), **kw)["cycles"])
     except Exception as e:  # noqa: BLE001 - a plant that fails is a row, not the end of the report
-        return dict(error=[math.nan] * n, landing=[None] * n, learned=[None] * n, failed=f"{type(e).__name__}: {e}")
+        return dict(error=[math.nan] * n, landing=[None] * n, learned=[None] * n, limited=[None] * n,
+                    failed=f"{type(e).__name__}: {e}")
 
 
 def _land(x) -> float:
@@ -264,6 +270,20 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                     "cycle 12 landing p95 [m/s]", "cycle 12 not landed", "plants whose cycle 12 is worse than "
                     "their cycle 1", "plants whose cycle-12 landing is harder than without learning (the worst: "
                     "plant, without -> with [m/s])"], rows))
+    rows = []
+    for label, s in SCHEMES:
+        above = [i for i, x in enumerate(mc[s]["on"]) if x["error"][-1] > 0.005]
+        lim = [i for i in above if ((mc[s]["on"][i].get("limited") or [None])[-1] or 0.0) >= 0.5]
+        free = [i for i in above if i not in lim]
+        rows.append([label, len(above), f"{len(lim)} ({', '.join(map(str, lim)) or '-'})",
+                     ", ".join(f"{i} ({100 * mc[s]['on'][i]['error'][-1]:.2f} %)" for i in free) or "-"])
+    t += ("\nWhere the drive is the limit (learning on, cycle 12): the plants above 0.5 %, and those of them "
+          "whose drive voltage stood at its limit in at least half of the 30 samples (0.6 ms) up to their "
+          "largest error: there the actuator gives all it has, and a larger correction of the reference does not "
+          "drive the valve harder. A p95 within 0.5 % allows "
+          f"{n_plants // 20} plants above it.\n\n"
+          + _table(["scheme", "plants above 0.5 %", "of them drive-limited (plants)",
+                    "the others (cycle-12 error)"], rows))
     rows = []
     label = dict((s, lab) for lab, s in SCHEMES)
     base = [dict(scheme=s, settings=None, nominal=nom[s]["on"], monte_carlo=mc[s]["on"]) for s in S]

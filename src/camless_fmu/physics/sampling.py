@@ -52,6 +52,9 @@ class Sampled:
         self._branch_play = p.branch_from_play
         self._dir_prev = None
         self._x_rest = (m.x_sk_null - p.hold_opening) / m.W   # the piezo position held at rest
+        ramp = getattr(p, "hold_ramp", 0.0)
+        #: the most the switching term moves per sample while holding [V] (0: at once)
+        self._ramp_step = 2.0 * self._Vh * p.Ts / ramp if ramp > 0.0 else 0.0
 
     def _reset_common(self):
         """The state both laws start from (before :meth:`_start` puts it at the hold)."""
@@ -59,6 +62,7 @@ class Sampled:
         self.k = 0
         self.V_in = 0.0
         self.q = 1
+        self.comp = self._Vh    # the switching term applied last, (-1)^(q+1) a/b, or on its ramp
         self.x_p_ref_prev = None
         self.gas_armed = True
         self.Q_th_ref = self.x_sk_ref = self.x_p_ref = 0.0
@@ -203,7 +207,9 @@ class Sampled:
         Holding the seated valve the drive stays on the rising branch: one flip when the hold
         begins (the closing ends on the falling one), none after it, since a flip is a 2 a/b
         voltage step that the play turns into a limit cycle of the high-gain inner law; and the
-        next event starts from the branch it rises on, as the first one does.
+        next event starts from the branch it rises on, as the first one does. With ``hold_ramp``
+        that flip is a ramp: while holding, the switching term moves by at most
+        2 (a/b) Ts / hold_ramp per sample (docs/model.md 5.11).
         """
         if self.y_play is None:
             self.y_play = 0.0
@@ -219,7 +225,12 @@ class Sampled:
             self.q = 2
         if not self._p.hysteresis_compensation:
             return u
-        return u + self._Vh if self.q == 1 else u - (-1) ** self.q * self._Vh
+        c = self._Vh if self.q == 1 else -self._Vh
+        r = self._ramp_step
+        if self.holding and r > 0.0:
+            c = min(max(c, self.comp - r), self.comp + r)
+        self.comp = c
+        return u + c
 
     def _branch_from_motion(self):
         """The paper's rule (eqs. 11-13): the branch from the direction of the commanded piezo

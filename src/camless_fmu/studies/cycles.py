@@ -19,7 +19,8 @@ Figures per cycle (:func:`run_cycles`), as ``tools/physical_loop.py`` computes t
 distance between the valve and its reference while the reference is above 2 % of the lift
 (relative to the lift), and the landing speed, the largest ``|v_v|`` of the two steps around the
 step in which the valve came within 1 um of its seat (``None`` if the valve is not within 2 um
-of it over the cycle's last millisecond).
+of it over the cycle's last millisecond), and ``drive_limited``, the share of the 30 steps up to
+the largest error in which the controller's drive voltage stood at its limit.
 """
 
 from __future__ import annotations
@@ -117,8 +118,8 @@ class CycleHost:
         (``x_v``, ``v_v``, ``x_ref`` per step)."""
         h, units, order = self.h, self.units, self.order
         n = int(round(120.0 / (self.rpm * h)))
-        hy, lf = units["hydraulic"], units["lift"]
-        x, v, ref = [], [], []
+        hy, lf, ctl = units["hydraulic"], units["lift"], self.controller
+        x, v, ref, sat = [], [], [], []
         for _ in range(n):
             t = self.k * h
             if self.scheme == "jacobi":
@@ -134,21 +135,35 @@ class CycleHost:
             x.append(hy.y["x_v"])
             v.append(hy.y["v_v"])
             ref.append(lf.y["x_v_ref"])
-        return dict(cycle_figures(x, v, ref, h), x_v=x, v_v=v, x_ref=ref)
+            sat.append(ctl.saturated)
+        return dict(cycle_figures(x, v, ref, h, sat), x_v=x, v_v=v, x_ref=ref)
 
 
-def cycle_figures(x, v, ref, h: float) -> dict:
+#: samples before the largest error over which ``drive_limited`` is counted (0.6 ms at 20 us)
+LIMIT_WINDOW = 30
+
+
+def cycle_figures(x, v, ref, h: float, saturated=None) -> dict:
     """``error`` (relative to the lift, while the reference is above 2 % of it), ``landing``
-    [m/s] or None, ``finite`` (module docstring)."""
+    [m/s] or None, ``finite`` (module docstring); with the controller's ``saturated`` flag per
+    step, ``drive_limited``: the share of the :data:`LIMIT_WINDOW` steps up to the largest error
+    in which the drive voltage stood at its limit (an error that no correction of the reference
+    removes where it is near 1)."""
     lift = max(ref) if ref else 0.0
-    if lift <= 0.0:
-        err = float("nan")
-    else:
-        err = max((abs(a - b) for a, b in zip(x, ref) if b > 0.02 * lift), default=float("nan")) / lift
+    d_max, at = None, -1          # the largest distance and its step (as max() picks it)
+    if lift > 0.0:
+        for k, (a, b) in enumerate(zip(x, ref)):
+            if b > 0.02 * lift and (d_max is None or abs(a - b) > d_max):
+                d_max, at = abs(a - b), k
+    err = d_max / lift if d_max is not None else float("nan")
     seat = [max(abs(v[k]), abs(v[k - 1])) for k in range(1, len(x)) if x[k] <= 1e-6 < x[k - 1]]
     tail = x[-int(round(1e-3 / h)):]
     landed = bool(seat) and max(tail) <= 2e-6
-    return dict(error=err, landing=max(seat) if landed else None, finite=all(map(math.isfinite, x)))
+    out = dict(error=err, landing=max(seat) if landed else None, finite=all(map(math.isfinite, x)))
+    if saturated is not None:
+        w = saturated[max(at - LIMIT_WINDOW + 1, 0):at + 1] if at >= 0 else []
+        out["drive_limited"] = sum(map(bool, w)) / len(w) if w else float("nan")
+    return out
 
 
 def run_cycles(cycles: int, scheme: str = "gauss-seidel", order=ORDERS["controller first"],

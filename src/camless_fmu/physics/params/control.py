@@ -88,6 +88,9 @@ class ControllerParams(_DriveParams):
                            "too (0: never): a dwell long enough then ends with the servo where the hold puts it, "
                            "the same state every cycle, which the learning needs under Jacobi (with hold_branch = "
                            "1; docs/model.md 5.11 measures what it costs)")
+    hold_ramp: float = P(0.0, "s", 0, 1, "time over which the hysteresis switching term moves to its branch "
+                         "while the seated valve is held (0: at once): the flip to the rising branch at the start "
+                         "of the hold, a 2 a/b voltage step, becomes a ramp (docs/model.md 5.11)")
     eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
                         "drive: the hold needs no fast correction)", lo_open=True)
     paper_law: bool = P(False, "", 0, 1, "run eqs. (35) and (62) as printed, with only the sign and misprint "
