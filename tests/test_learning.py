@@ -127,6 +127,33 @@ def test_the_correction_is_bounded():
     assert max(abs(u) for u in L.u) <= 50e-6
 
 
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_the_charge_takes_its_share_of_a_raising_correction_while_the_valve_sits(sign):
+    """(L6): while the valve sits the correction is not applied (the seat holds the valve), but
+    ``charge`` of it, where it raises the reference, goes to the lift-off charge; a lowering
+    one goes nowhere; in flight and at rest the charge takes nothing."""
+    ev = _event()
+    L = CycleLearning(TS, 1.0, 0, 4000.0, 0.0, 1e-3, charge=0.25)
+    for x, v in ev:                                  # an event with a constant error of 20 um
+        L.step(False, x, v, sign * 20e-6, True)
+    L.step(True, 0.0, 0.0, 0.0, False)               # its end: the update (lead 0)
+    assert L.events == 1 and sign * min(L.u[:20]) > 5e-6
+    for n in range(20):                              # the next event, the valve still seated
+        x, v = ev[n]
+        assert L.sample(False, True, x, v, 0.0) == 0.0
+        assert L.u_seen == pytest.approx(L._correction(L.g)) and sign * L.u_seen > 0.0
+        assert L.charge_lift == (0.25 * L.u_seen if sign > 0 else 0.0)
+    x, v = ev[20]
+    assert L.sample(False, False, x, v, x) == L.u_seen != 0.0   # in flight: applied, not charged
+    assert L.charge_lift == 0.0
+    L.sample(True, False, 0.0, 0.0, 0.0)
+    assert L.charge_lift == 0.0
+    off = CycleLearning(TS, 1.0, 0, 4000.0, 0.0, 1e-3)
+    off.set_state(L.get_state())
+    off.sample(False, True, ev[0][0], ev[0][1], 0.0)
+    assert off.charge_lift == 0.0                    # learning_charge = 0: the charge as designed
+
+
 def test_the_landing_target():
     """Below landing_height on the closing stroke the target is raised by the learning's margin
     (full at the seat, none at the height); after the event the margin comes down at the landing

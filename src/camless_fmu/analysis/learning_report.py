@@ -12,7 +12,8 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
 * 1000 cycles (soak): the error and the norm of the learned correction;
 * other settings of the learning and of the hold (:data:`VARIANTS`: under Jacobi a lower learning
   gain or Q-filter corner, a hold that settles every dwell, with the flip to the rising branch
-  ramped), against the nominal figure and the Monte-Carlo: the trade-off the defaults sit on;
+  ramped, the lift-off charge taking a share of the correction), against the nominal figure and
+  the Monte-Carlo: the trade-off the defaults sit on;
 * where the drive is the limit: the Monte-Carlo's plants above 0.5 % in cycle 12 whose drive
   voltage stood at its limit before their largest error;
 * the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
@@ -54,7 +55,11 @@ VARIANTS = (("jacobi", {"learning_gain": 0.5, "learning_cutoff": 2000.0}),
             ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1}),
             ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.4e-3}),
             ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.8e-3}),
-            ("gauss-seidel", {"hold_settle": 0.5e-3}))
+            ("gauss-seidel", {"hold_settle": 0.5e-3}),
+            ("gauss-seidel", {"learning_charge": 0.2}),
+            ("gauss-seidel", {"learning_charge": 0.1}),
+            ("jacobi", {"learning_charge": 0.2}),
+            ("jacobi", {"learning_charge": 0.05}))
 
 
 def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = None) -> dict:
@@ -274,16 +279,17 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     for label, s in SCHEMES:
         above = [i for i, x in enumerate(mc[s]["on"]) if x["error"][-1] > 0.005]
         lim = [i for i in above if ((mc[s]["on"][i].get("limited") or [None])[-1] or 0.0) >= 0.5]
-        free = [i for i in above if i not in lim]
+        free = sorted((i for i in above if i not in lim), key=lambda i: -mc[s]["on"][i]["error"][-1])
         rows.append([label, len(above), f"{len(lim)} ({', '.join(map(str, lim)) or '-'})",
-                     ", ".join(f"{i} ({100 * mc[s]['on'][i]['error'][-1]:.2f} %)" for i in free) or "-"])
+                     f"{len(free)}: " + (", ".join(f"{i} ({100 * mc[s]['on'][i]['error'][-1]:.2f} %)" for i in free[:5])
+                                          + (", ..." if len(free) > 5 else "") if free else "-")])
     t += ("\nWhere the drive is the limit (learning on, cycle 12): the plants above 0.5 %, and those of them "
           "whose drive voltage stood at its limit in at least half of the 30 samples (0.6 ms) up to their "
           "largest error: there the actuator gives all it has, and a larger correction of the reference does not "
           "drive the valve harder. A p95 within 0.5 % allows "
           f"{n_plants // 20} plants above it.\n\n"
           + _table(["scheme", "plants above 0.5 %", "of them drive-limited (plants)",
-                    "the others (cycle-12 error)"], rows))
+                    "the others, the worst first (cycle-12 error)"], rows))
     rows = []
     label = dict((s, lab) for lab, s in SCHEMES)
     base = [dict(scheme=s, settings=None, nominal=nom[s]["on"], monte_carlo=mc[s]["on"]) for s in S]

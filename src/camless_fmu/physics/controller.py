@@ -109,7 +109,7 @@ class CascadeController(Sampled):
         self.v_ref_prev = None
         self.phase = None
         self.learner = CycleLearning(p.Ts, p.learning_gain, p.learning_lead, p.learning_cutoff, p.learning_forgetting,
-                                     p.learning_limit, LandingTarget.of(p))
+                                     p.learning_limit, LandingTarget.of(p), p.learning_charge)
         self._start()
 
     _STATE = ("k", "V_in", "q", "x_p_ref_prev", "v_p_ref_prev", "gas_armed", "Q_th_ref", "x_sk_ref",

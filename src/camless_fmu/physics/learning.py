@@ -33,6 +33,17 @@ so the valve follows ``u`` through the outer loop as designed, ``T(s) = eta lamb
 ``u'``, ``u''``, ``u'''`` forward as well would make ``T`` close to 1 but excites the hysteresis
 branch and the lift-off, whose responses are not those of a linear loop.
 
+Before the lift-off the correction cannot act on the valve, which its seat holds; what it
+learned there (from the error ``m`` samples later, just after the lift-off) says whether the
+valve lifted off late. With ``learning_charge = kappa`` the lift-off charge (docs/model.md 5.9)
+takes that part of it, where it raises the reference, on its own reference::
+
+    p*(n) = p_S ((x_ref(n) + kappa max(u_j(g(n)), 0)) / liftoff_lift)^(1/3) ...               (L6)
+
+so a valve that lifted off late is charged sooner in the next event; one that lifted off early
+is left to the charge as designed (its correction is not taken: lowering the charge from
+event to event moved the lift-off by whole samples back and forth on the nominal plant).
+
 **Update** (at the end of event j, on its own samples)::
 
     u_j+1[n] = sat( Q{ (1 - f) u_j[n] + gamma e_j[n + m] } ),   |sat(u)| <= u_max                (L3)
@@ -113,14 +124,18 @@ class CycleLearning:
     LIFT_TOLERANCE = 0.01
 
     def __init__(self, Ts: float, gain: float, lead: int, cutoff: float, forgetting: float, limit: float,
-                 landing: LandingTarget | None = None):
+                 landing: LandingTarget | None = None, charge: float = 0.0):
         self.Ts = Ts
+        self.charge = charge
+        #: what the lift-off charge adds to its reference this sample [m] (L6)
+        self.charge_lift = 0.0
         self.landing = landing or LandingTarget(0.0, 1.0, 0.0, Ts)
         self.gain = gain
         self.lead = int(lead)
         self.a = math.exp(-2.0 * math.pi * cutoff * Ts)
         self.keep = 1.0 - forgetting
         self.limit = limit
+        self.u_seen = 0.0     # the correction at the progress of the last sample, applied or not [m]
         self.reset()
 
     def reset(self):
@@ -133,6 +148,7 @@ class CycleLearning:
         self.events = 0       # events learned from since the last reset or change of lift
         self._start_event()
         self.active = False
+        self.charge_lift = 0.0
 
     def _start_event(self):
         self.active = True
@@ -177,7 +193,10 @@ class CycleLearning:
         holds it then)."""
         in_flight = not (rest or seated)
         e = self.target(rest, x_ref, v_ref) - x_v if in_flight or rest else 0.0
-        return self.step(rest, x_ref, v_ref, e, in_flight)
+        u = self.step(rest, x_ref, v_ref, e, in_flight)
+        c = self.u_seen if seated and not rest else 0.0
+        self.charge_lift = self.charge * c if c > 0.0 else 0.0
+        return u
 
     def target(self, rest: bool, x_ref: float, v_ref: float) -> float:
         """The lift the error of this sample is measured from [m] (:class:`LandingTarget`)."""
@@ -198,6 +217,7 @@ class CycleLearning:
         The reference's rest ends the event; its error is then recorded for ``lead`` more
         samples, and the update (L3) runs.
         """
+        self.u_seen = 0.0
         if rest:
             if self.active:
                 if self.tail < self.lead and self.n > 0:
@@ -218,6 +238,7 @@ class CycleLearning:
         # kept where it cannot act (the valve still seated): the Q-filter then does not pull the
         # correction down towards the lift-off, where it starts to act
         self.u_now.append(u)
+        self.u_seen = u
         self.n += 1
         return u if apply else 0.0
 

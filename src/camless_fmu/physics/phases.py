@@ -168,6 +168,6 @@ class ChargePhase(EventPhase):
         c.x_land = None
         Q, s_o = c.outer_law(s.x_ref - s.x_v, s.v_ref - s.v_v, s.a_ref - s.a_v, s)
         Q_ff = c.feedforward(s)
-        Q = c.charge(Q - c.d_hat, s.x_ref_host)
+        Q = c.charge(Q - c.d_hat, s.x_ref_host + c.learner.charge_lift)
         c.holding = False
         return Q, Q_ff, s_o

@@ -127,6 +127,9 @@ class ControllerParams(_DriveParams):
     learning_landing_margin: float = P(30e-6, "m", 0, 1e-3, "height above the seat at which the learned end of "
                                        "the closing stroke leaves the valve for the set-down (the law alone aims at "
                                        "landing_margin)")
+    learning_charge: float = P(0.0, "", 0, 1, "share of the learned correction, where it raises the reference, that "
+                               "the lift-off charge adds to its own reference while the valve still sits (0: none): "
+                               "a valve that lifts off late learns to charge sooner (docs/model.md 5.11)")
 
 
 @dataclass(frozen=True)
