@@ -378,3 +378,20 @@ def test_drive_limited_counts_the_saturated_samples_up_to_the_largest_error():
     # the error without the flags is the same as with them, and max() picks the first of equals
     x[at + 5] = x[at]
     assert cycle_figures(x, v, ref, 20e-6, [True] * (at + 1) + [False] * (n - at - 1))["drive_limited"] == 1.0
+
+
+def test_the_charge_learns_the_late_lift_off_and_leaves_an_early_one_alone():
+    """Gauss-Seidel, learning on, the twelve physical connections. Plant 97 of the Monte-Carlo
+    lifts off late: with ``learning_charge = 0.2`` its error from cycle 6 stays within 0.2 %,
+    without it above 0.6 % (model.md 5.11). The nominal valve lifts off early, so the charge
+    takes nothing and its errors are the defaults' to the bit."""
+    from camless_fmu.analysis.learning_report import _sets
+    from camless_fmu.analysis.robustness import draw_plants
+
+    plant = draw_plants(200)[97]
+    err = {k: [c["error"] for c in run_cycles(8, "gauss-seidel", params=_sets(
+        {"learning": True, "learning_charge": k}, plant))["cycles"]] for k in (0.0, 0.2)}
+    assert max(err[0.2][5:]) <= 0.002 and min(err[0.0][5:]) > 0.006
+    nominal = [[c["error"] for c in run_cycles(4, "gauss-seidel", params=_sets(
+        {"learning": True, "learning_charge": k}))["cycles"]] for k in (0.0, 0.2)]
+    assert nominal[0] == nominal[1]
