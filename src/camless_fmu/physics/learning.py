@@ -127,8 +127,6 @@ class CycleLearning:
                  landing: LandingTarget | None = None, charge: float = 0.0):
         self.Ts = Ts
         self.charge = charge
-        #: what the lift-off charge adds to its reference this sample [m] (L6)
-        self.charge_lift = 0.0
         self.landing = landing or LandingTarget(0.0, 1.0, 0.0, Ts)
         self.gain = gain
         self.lead = int(lead)
@@ -148,7 +146,7 @@ class CycleLearning:
         self.events = 0       # events learned from since the last reset or change of lift
         self._start_event()
         self.active = False
-        self.charge_lift = 0.0
+        self.charge_lift = 0.0  # what the lift-off charge adds to its reference this sample [m] (L6)
 
     def _start_event(self):
         self.active = True

@@ -147,8 +147,8 @@ def cycle_figures(x, v, ref, h: float, saturated=None) -> dict:
     """``error`` (relative to the lift, while the reference is above 2 % of it), ``landing``
     [m/s] or None, ``finite`` (module docstring); with the controller's ``saturated`` flag per
     step, ``drive_limited``: the share of the :data:`LIMIT_WINDOW` steps up to the largest error
-    in which the drive voltage stood at its limit (an error that no correction of the reference
-    removes where it is near 1)."""
+    in which the drive voltage stood at its limit (near 1: the actuator gives all it has there,
+    and a larger correction of the reference does not drive the valve harder)."""
     lift = max(ref) if ref else 0.0
     d_max, at = None, -1          # the largest distance and its step (as max() picks it)
     if lift > 0.0:
