@@ -132,6 +132,50 @@ def test_the_switching_term_ramps_to_the_rising_branch_over_hold_ramp(ramp):
         assert got[n - 2] < Vh - 1e-9 and got[n - 1] == pytest.approx(Vh)   # there after n samples
 
 
+def test_hold_branch_3_follows_the_play_until_the_valve_rests_then_flips_to_the_rising_branch():
+    """``hold_branch = 3``: a hold that begins with the valve still moving keeps the branch rule
+    of flight (the play: q = 2 while the demand is below the band) until the valve has been at
+    rest on its seat (below half the seat band, slower than REST_SPEED) for REST_SAMPLES samples
+    in a row (or once held REST_LIMIT samples); then q = 1 for the rest of the hold, as with 2.
+    A new hold counts anew. Under a
+    host that delays the inner loop by two samples (Jacobi) it is 2: the branch stays."""
+    from camless_fmu.physics.phases import HoldPhase, SampleData
+    from camless_fmu.physics.sampling import REST_LIMIT, REST_SAMPLES, REST_SPEED
+    p = ControllerParams(hold_branch=3)
+    c = CascadeController(p)
+    Vh = c.m.a_hyst / c.m.b_hyst
+    hold, s, u = HoldPhase(), SampleData(), 40.0
+    s.rest = True
+    c.holding = False                                     # the set-down hands over: a hold begins
+    counts = []
+    for x, v in [(1.5e-6, -0.02), (0.3e-6, -0.01)] + [(0.0, 0.0)] * REST_SAMPLES + [(0.2e-6, 2 * REST_SPEED)]:
+        s.x_meas, s.v_v = x, v
+        hold.flow(c, s)
+        counts.append(c.rested)
+    assert counts == [0, 0] + list(range(1, REST_SAMPLES + 1)) + [REST_SAMPLES]   # latched once at rest
+    c.holding = False
+    s.x_meas, s.v_v = 1.0e-6, -0.02
+    hold.flow(c, s)
+    assert c.rested == 0 and c.holding                                         # a new hold counts anew
+    c.held = REST_LIMIT - 1
+    hold.flow(c, s)
+    assert c.rested == 0
+    c.held = REST_LIMIT                                   # a valve never seen at rest: the flip at last
+    hold.flow(c, s)
+    assert c.rested == REST_SAMPLES
+    c.rested = 0
+    c.y_play = u + Vh                                     # the demand below the band: the falling branch
+    assert c._compensate(u) == u - Vh and c.q == 2
+    c.rested = REST_SAMPLES                               # at rest: the flip
+    assert c._compensate(u) == u + Vh and c.q == 1
+    c2 = CascadeController(ControllerParams(hold_branch=2))
+    c2.holding, c2.y_play, c2.q, c2.rested = True, u + Vh, 2, 0
+    assert c2._compensate(u) == u + Vh and c2.q == 1      # 2 flips at once
+    c.rested, c.q, c.timing.n_p = 0, 2, 2                 # Jacobi: the branch stays where it is
+    c.y_play = u - Vh
+    assert c._compensate(u) == u - Vh and c.q == 2
+
+
 # -- closed loop on the co-simulated FMUs -----------------------------------------------------------
 def run(fmu_dir, controller="CascadeController", **params):
     s = default_system(fmu_dir, controller=controller)

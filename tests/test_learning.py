@@ -395,3 +395,19 @@ def test_the_charge_learns_the_late_lift_off_and_leaves_an_early_one_alone():
     nominal = [[c["error"] for c in run_cycles(4, "gauss-seidel", params=_sets(
         {"learning": True, "learning_charge": k}))["cycles"]] for k in (0.0, 0.2)]
     assert nominal[0] == nominal[1]
+
+
+def test_hold_branch_3_lands_the_valve_that_hovered_after_a_flip_while_still_descending():
+    """Gauss-Seidel, learning on, ``learning_charge = 0.2``, the twelve physical connections.
+    Plant 26 of the Monte-Carlo begins its hold in cycle 7 with the valve still descending, and the
+    flip to the rising branch at once (``hold_branch = 2``) opens its servo before the seat has
+    stopped the valve: it hovers to the end of the dwell. With 3 the flip waits until the valve
+    rests on its seat, and it lands in every cycle (model.md 5.11)."""
+    from camless_fmu.analysis.learning_report import _sets
+    from camless_fmu.analysis.robustness import draw_plants
+
+    plant = draw_plants(200)[26]
+    landing = {hb: [c["landing"] for c in run_cycles(7, "gauss-seidel", params=_sets(
+        {"learning": True, "learning_charge": 0.2, "hold_branch": hb}, plant))["cycles"]] for hb in (2, 3)}
+    assert landing[2][6] is None
+    assert all(v is not None and v < 0.1 for v in landing[3])

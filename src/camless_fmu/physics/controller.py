@@ -116,7 +116,7 @@ class CascadeController(Sampled):
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
               "v_hat", "y_play", "holding", "e_int", "e_hold", "held", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
               "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev", "timing_state", "_gas_ff",
-              "_gas_peak", "comp")
+              "_gas_peak", "comp", "rested")
     _PARTS = ("learner",)
 
     @property

@@ -17,6 +17,7 @@ cdef class SampleData:
 
 cdef class HoldPhase:
     cpdef bint active(self, object c, SampleData s)
+    @cython.locals(n=long)
     cpdef tuple flow(self, object c, SampleData s)
 
 cdef class SetDownPhase:

@@ -13,6 +13,8 @@ controller's methods.
 
 from __future__ import annotations
 
+from camless_fmu.physics.sampling import REST_LIMIT, REST_SAMPLES, REST_SPEED
+
 __all__ = ["LawGains", "Additions", "SampleData", "HoldPhase", "SetDownPhase", "EventPhase", "ChargePhase"]
 
 
@@ -97,6 +99,12 @@ class HoldPhase:
     def flow(self, c, s):
         if s.x_meas > 0.0 and c.on.set_down:
             c.landing_errors(s)    # the set-down reference goes on descending while a lift is seen
+        n = c.rested if c.holding else 0
+        if n < REST_SAMPLES:       # hold_branch 3: the flip waits for the valve at rest, or REST_LIMIT
+            n = n + 1 if abs(s.v_v) < REST_SPEED and s.x_meas <= c._half_band else 0
+            if c.holding and c.held >= REST_LIMIT:
+                n = REST_SAMPLES
+        c.rested = n
         c.p_charge = None
         c.ex_int = 0.0
         c.holding = True

@@ -15,7 +15,7 @@ cdef class Sampled:
     cdef public double Ts, V_in, _Vh, _deadband, _half_band, Q_th_ref, x_sk_ref, x_p_ref, s_outer, s_inner
     cdef public double F_gas_model, pred_d, p_hat, _x_rest, _gas_peak, comp, _ramp_step
     cdef public long k
-    cdef public int q
+    cdef public int q, rested
     cdef public bint gas_armed, saturated, holding, _gas_ff, _branch_play
     cdef public object _dir_prev
 
@@ -35,8 +35,10 @@ cdef class Sampled:
     cpdef tuple _retime(self, double x_ref, double v_ref, double a_ref, double j_ref, double x_v, double v_v,
                         double a_v, bint rest, double x_p, double v_p, double F_gas)
 
-    @cython.locals(c=double, r=double)
+    @cython.locals(c=double, r=double, hb=long)
     cpdef double _compensate(self, double u)
+
+    cpdef _branch(self, double u)
 
     @cython.locals(x=double)
     cpdef _branch_from_motion(self)

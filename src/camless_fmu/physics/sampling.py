@@ -12,7 +12,15 @@ from camless_fmu.physics.gas import gas_force
 from camless_fmu.physics.params.views import ModelView, StageView
 from camless_fmu.physics.timing import InnerPredictor, LoopTiming, OuterPredictor, advance_reference
 
-__all__ = ["Sampled"]
+__all__ = ["Sampled", "REST_SPEED", "REST_SAMPLES", "REST_LIMIT"]
+
+#: with ``hold_branch = 3`` the seated valve is at rest below half the seat band and this speed [m/s]
+REST_SPEED = 2e-3
+#: ... for this many samples in a row; then the hold flips to the rising branch
+REST_SAMPLES = 3
+#: ... or once held this many samples (the inner integral's count ``held``): a reading too noisy
+#: to show the valve at rest must not leave the hold's branch to the play for the whole dwell
+REST_LIMIT = 25
 
 
 class Sampled:
@@ -71,6 +79,7 @@ class Sampled:
         self.saturated = False
         self.y_play = None
         self.holding = False
+        self.rested = 0         # samples of the hold with the valve at rest on its seat (hold_branch 3)
         self.a_ref_prev = None
         self.v_prev = None
 
@@ -143,6 +152,7 @@ class Sampled:
         self.y_play = self.V_in - self.m.a_hyst / self.m.b_hyst
         self.q = 1
         self.holding = True
+        self.rested = REST_SAMPLES
         self.x_p_ref = self.x_p_ref_prev = (self.m.x_sk_null - p.hold_opening) / self.m.W
         self.x_sk_ref = self.x_p_ref * self.m.W
         self.Q_th_ref = -self.m.K_q * p.hold_opening
@@ -207,22 +217,25 @@ class Sampled:
         Holding the seated valve the drive stays on the rising branch: one flip when the hold
         begins (the closing ends on the falling one), none after it, since a flip is a 2 a/b
         voltage step that the play turns into a limit cycle of the high-gain inner law; and the
-        next event starts from the branch it rises on, as the first one does. With ``hold_ramp``
+        next event starts from the branch it rises on, as the first one does. With
+        ``hold_branch = 3`` that flip waits until the valve rests on its seat (:data:`REST_SAMPLES`
+        samples below half the seat band and :data:`REST_SPEED`, or :data:`REST_LIMIT` samples
+        held); until then the branch follows
+        the play as in flight (a hold that begins with the valve still descending corrects its
+        servo towards closing, and a flip then would open it: docs/model.md 5.11). With ``hold_ramp``
         that flip is a ramp: while holding, the switching term moves by at most
         2 (a/b) Ts / hold_ramp per sample (docs/model.md 5.11).
         """
         if self.y_play is None:
             self.y_play = 0.0
-        if self.holding:
-            hb = self._p.hold_branch
-            if hb == 1 or (hb == 2 and self.timing.n_p < 2):
+        hb = self._p.hold_branch
+        if not self.holding:
+            self._branch(u)
+        elif hb == 1 or (hb >= 2 and self.timing.n_p < 2):
+            if hb == 3 and self.rested < REST_SAMPLES:
+                self._branch(u)
+            else:
                 self.q = 1
-        elif not self._branch_play:
-            self._branch_from_motion()
-        elif u > self.y_play + self._deadband:
-            self.q = 1
-        elif u < self.y_play - self._deadband:
-            self.q = 2
         if not self._p.hysteresis_compensation:
             return u
         c = self._Vh if self.q == 1 else -self._Vh
@@ -231,6 +244,15 @@ class Sampled:
             c = min(max(c, self.comp - r), self.comp + r)
         self.comp = c
         return u + c
+
+    def _branch(self, u: float):
+        """The branch in flight: from the play (``branch_deadband``) or the paper's rule."""
+        if not self._branch_play:
+            self._branch_from_motion()
+        elif u > self.y_play + self._deadband:
+            self.q = 1
+        elif u < self.y_play - self._deadband:
+            self.q = 2
 
     def _branch_from_motion(self):
         """The paper's rule (eqs. 11-13): the branch from the direction of the commanded piezo

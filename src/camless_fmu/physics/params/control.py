@@ -26,9 +26,10 @@ class _DriveParams(_Checked):
     landing_speed: float = P(0.03, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
     V_min: float = P(0.0, "V", -1000, 1000, "lower drive voltage limit")
     V_max: float = P(150.0, "V", -1000, 1000, "upper drive voltage limit")
-    hold_branch: int = P(2, "", 0, 2, "hysteresis branch while the seated valve is held: 1 the rising one, 0 where the "
+    hold_branch: int = P(2, "", 0, 3, "hysteresis branch while the seated valve is held: 1 the rising one, 0 where the "
                          "closing left it, 2 the rising one unless the host delays the inner loop by two samples "
-                         "or more (Jacobi), where the hold integral would hunt through the play after the flip",
+                         "or more (Jacobi), where the hold integral would hunt through the play after the flip; "
+                         "3 as 2, the flip once the valve rests on its seat (until then the branch follows the play)",
                          kind="int")
     power_on_start: bool = P(False, "", 0, 1, "start from V_in = 0 (power-on) instead of the hold "
                              "voltage of the seated valve", kind="bool")
