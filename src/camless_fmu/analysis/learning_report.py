@@ -12,7 +12,8 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
 * 1000 cycles (soak): the error and the norm of the learned correction;
 * other settings of the learning and of the hold (:data:`VARIANTS`: under Jacobi a lower learning
   gain or Q-filter corner, a hold that settles every dwell, with the flip to the rising branch
-  ramped, the lift-off charge taking a share of the correction), against the nominal figure and
+  ramped, the lift-off charge taking a share of the correction; under Gauss-Seidel the flip
+  of the hold waiting for the valve at rest, ``hold_branch = 3``), against the nominal figure and
   the Monte-Carlo: the trade-off the defaults sit on;
 * where the drive is the limit: the Monte-Carlo's plants above 0.5 % in cycle 12 whose drive
   voltage stood at its limit before their largest error;
@@ -58,6 +59,9 @@ VARIANTS = (("jacobi", {"learning_gain": 0.5, "learning_cutoff": 2000.0}),
             ("gauss-seidel", {"hold_settle": 0.5e-3}),
             ("gauss-seidel", {"learning_charge": 0.2}),
             ("gauss-seidel", {"learning_charge": 0.1}),
+            ("gauss-seidel", {"hold_branch": 3}),
+            ("gauss-seidel", {"hold_branch": 3, "learning_charge": 0.1}),
+            ("gauss-seidel", {"hold_branch": 3, "learning_charge": 0.2}),
             ("jacobi", {"learning_charge": 0.2}),
             ("jacobi", {"learning_charge": 0.05}))
 
