@@ -148,11 +148,14 @@ def test_hold_branch_3_follows_the_play_until_the_valve_rests_then_flips_to_the_
     s.rest = True
     c.holding = False                                     # the set-down hands over: a hold begins
     counts = []
-    for x, v in [(1.5e-6, -0.02), (0.3e-6, -0.01)] + [(0.0, 0.0)] * REST_SAMPLES + [(0.2e-6, 2 * REST_SPEED)]:
+    band = p.seat_band
+    samples = ([(1.5e-6, -0.02), (0.3e-6, -0.01), (0.0, 0.0), (0.75 * band, 0.0)]   # fast; at rest; above half the band
+               + [(0.0, 0.0)] * REST_SAMPLES + [(0.2e-6, 2 * REST_SPEED)])
+    for x, v in samples:
         s.x_meas, s.v_v = x, v
         hold.flow(c, s)
         counts.append(c.rested)
-    assert counts == [0, 0] + list(range(1, REST_SAMPLES + 1)) + [REST_SAMPLES]   # latched once at rest
+    assert counts == [0, 0, 1, 0] + list(range(1, REST_SAMPLES + 1)) + [REST_SAMPLES]   # latched once at rest
     c.holding = False
     s.x_meas, s.v_v = 1.0e-6, -0.02
     hold.flow(c, s)
@@ -174,6 +177,11 @@ def test_hold_branch_3_follows_the_play_until_the_valve_rests_then_flips_to_the_
     c.rested, c.q, c.timing.n_p = 0, 2, 2                 # Jacobi: the branch stays where it is
     c.y_play = u - Vh
     assert c._compensate(u) == u - Vh and c.q == 2
+    c3 = CascadeController(ControllerParams(hold_branch=3, integral_inner=0.0))
+    c3.holding, c3.held = True, 0                         # the count of held samples runs without the integral
+    for _ in range(3):
+        c3.inner(c3.x_p_ref, c3.x_p_ref, 0.0)
+    assert c3.held == 3
 
 
 # -- closed loop on the co-simulated FMUs -----------------------------------------------------------

@@ -67,4 +67,4 @@ cdef class CascadeController(Sampled):
     cpdef double inner(self, double x_ref, double x_p, double v_p, x_ff=*)
 
     @cython.locals(g=LawGains)
-    cpdef _integrate_inner(self, double e)
+    cpdef _integrate_inner(self, double e, bint on=*)

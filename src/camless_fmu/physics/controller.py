@@ -391,15 +391,14 @@ class CascadeController(Sampled):
         lam = p.lambda_inner
         e = x_ref - x_p
         kappa = g.kappa_i if self.on.inner_integral else 0.0
-        if kappa != 0.0:
-            self._integrate_inner(e)
+        self._integrate_inner(e, kappa != 0.0)
         s_i = lam * e + (v_ref - v_p) + kappa * (self.e_int + self.e_hold)
         GAx = lam * v_p + (g.neg_c_n * x_p - m.b_n * v_p) / m.a_n
         V = (lam * v_ref + a_ref + kappa * e - GAx + (g.eta_h if self.holding else g.eta_i) * s_i) / g.gb_i
         self.s_inner = s_i
         return self._drive(V)
 
-    def _integrate_inner(self, e: float):
+    def _integrate_inner(self, e: float, on: bool = True):
         """The inner integral (docs/model.md 5.3, 5.10): in flight at the rate of the surface;
         while holding the seated valve a separate integral runs only while the servo has
         drifted more than half the hold opening towards opening (a stroke-gain error that would
@@ -409,10 +408,11 @@ class CascadeController(Sampled):
         holds the rising branch, so a correction towards closing crosses the hysteresis play,
         and an integral that reversed within the band would hunt through it (with
         ``hold_settle``, once held that long, ``held`` samples, it runs there too: 5.11). Dropped
-        when the hold ends (the error it corrects is that of the hold). Frozen at a voltage limit."""
+        when the hold ends (the error it corrects is that of the hold). Frozen at a voltage limit;
+        with ``on`` false (no inner integral) only the count ``held`` runs."""
         g = self.g
-        self.held = self.held + 1 if self.holding else 0
-        if self.saturated:
+        self.held = self.held + 1 if self.holding else 0     # counted with the integral off too (hold_branch 3)
+        if self.saturated or not on:
             return
         if not self.holding:
             self.e_int, self.e_hold = self.e_int + self.Ts * e, 0.0

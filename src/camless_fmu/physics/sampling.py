@@ -14,12 +14,13 @@ from camless_fmu.physics.timing import InnerPredictor, LoopTiming, OuterPredicto
 
 __all__ = ["Sampled", "REST_SPEED", "REST_SAMPLES", "REST_LIMIT"]
 
-#: with ``hold_branch = 3`` the seated valve is at rest below half the seat band and this speed [m/s]
+#: with ``hold_branch = 3`` the seated valve is at rest within half the seat band and below this
+#: speed (the valve velocity as the controller re-times it over the loop delay) [m/s]
 REST_SPEED = 2e-3
 #: ... for this many samples in a row; then the hold flips to the rising branch
 REST_SAMPLES = 3
-#: ... or once held this many samples (the inner integral's count ``held``): a reading too noisy
-#: to show the valve at rest must not leave the hold's branch to the play for the whole dwell
+#: ... or once this many samples have been held (the controller's count ``held``): a reading too
+#: noisy to show the valve at rest must not leave the hold's branch to the play for the whole dwell
 REST_LIMIT = 25
 
 

@@ -29,7 +29,8 @@ class _DriveParams(_Checked):
     hold_branch: int = P(2, "", 0, 3, "hysteresis branch while the seated valve is held: 1 the rising one, 0 where the "
                          "closing left it, 2 the rising one unless the host delays the inner loop by two samples "
                          "or more (Jacobi), where the hold integral would hunt through the play after the flip; "
-                         "3 as 2, the flip once the valve rests on its seat (until then the branch follows the play)",
+                         "3 as 2, the flip once the valve rests on its seat or 25 samples into the hold (until then the "
+                         "branch follows the play)",
                          kind="int")
     power_on_start: bool = P(False, "", 0, 1, "start from V_in = 0 (power-on) instead of the hold "
                              "voltage of the seated valve", kind="bool")
