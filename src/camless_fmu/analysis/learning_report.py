@@ -10,11 +10,12 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
   50 cycles;
 * a change of engine speed within the run, 8000 -> 6000 -> 8000 rpm, 10 cycles each;
 * 1000 cycles (soak): the error and the norm of the learned correction;
-* other settings of the learning and of the hold (:data:`VARIANTS`: under Jacobi a lower learning
-  gain or Q-filter corner, a hold that settles every dwell, with the flip to the rising branch
-  ramped, the lift-off charge taking a share of the correction; under Gauss-Seidel the flip
-  of the hold waiting for the valve at rest, ``hold_branch = 3``), against the nominal figure and
-  the Monte-Carlo: the trade-off the defaults sit on;
+* other settings of the learning and of the hold (:data:`VARIANTS`: under Gauss-Seidel the
+  learning without its hold (``learning_settle = 0``), without the lift-off charge's share
+  (``learning_charge = 0``), without both (the learning alone), a larger share and other settling
+  times; under Jacobi, where neither acts, a lower learning gain or Q-filter corner, a hold that
+  settles every dwell, with the flip to the rising branch ramped), against the nominal figure
+  and the Monte-Carlo: the trade-off the defaults sit on;
 * where the drive is the limit: the Monte-Carlo's plants above 0.5 % in cycle 12 whose drive
   voltage stood at its limit before their largest error;
 * the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
@@ -50,20 +51,18 @@ ON, OFF = {"learning": True}, {"learning": False}
 GAS = {"gas_variation": 0.3, "gas_seed": 1}
 SPEEDS = [8000.0] * 10 + [6000.0] * 10 + [8000.0] * 10
 #: (scheme, controller settings beside ``learning = true``) measured beside the defaults
-VARIANTS = (("jacobi", {"learning_gain": 0.5, "learning_cutoff": 2000.0}),
+VARIANTS = (("gauss-seidel", {"learning_settle": 0.0, "learning_charge": 0.0}),
+            ("gauss-seidel", {"learning_settle": 0.0}),
+            ("gauss-seidel", {"learning_charge": 0.0}),
+            ("gauss-seidel", {"learning_charge": 0.2}),
+            ("gauss-seidel", {"learning_settle": 0.25e-3}),
+            ("gauss-seidel", {"learning_settle": 1e-3}),
+            ("jacobi", {"learning_gain": 0.5, "learning_cutoff": 2000.0}),
             ("jacobi", {"learning_gain": 0.5, "learning_cutoff": 1000.0}),
             ("jacobi", {"learning_cutoff": 1000.0}),
             ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1}),
             ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.4e-3}),
-            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.8e-3}),
-            ("gauss-seidel", {"hold_settle": 0.5e-3}),
-            ("gauss-seidel", {"learning_charge": 0.2}),
-            ("gauss-seidel", {"learning_charge": 0.1}),
-            ("gauss-seidel", {"hold_branch": 3}),
-            ("gauss-seidel", {"hold_branch": 3, "learning_charge": 0.1}),
-            ("gauss-seidel", {"hold_branch": 3, "learning_charge": 0.2}),
-            ("jacobi", {"learning_charge": 0.2}),
-            ("jacobi", {"learning_charge": 0.05}))
+            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.8e-3}))
 
 
 def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = None) -> dict:

@@ -18,7 +18,7 @@ cdef class CascadeController(Sampled):
     cdef public list xp_hist
     cdef public double v_p_ref_prev, v_hat, e_int, e_hold, ex_int, d_hat, F_liftoff, _L1, _L2, _a_hat
     cdef public bint charging
-    cdef public long held
+    cdef public long held, settle_now
 
     @cython.locals(s=SampleData, F_gas=double, Q=double, Q_ff=double, s_o=double)
     cpdef double sample(self, double x_v_ref, double v_v_ref, double a_v_ref, double x_v, double v_v,

@@ -97,7 +97,7 @@ class CascadeController(Sampled):
         self.p_hat = self.v_hat = 0.0
         self.x_land = self.meas_prev = None
         self.e_int = self.e_hold = self.ex_int = 0.0
-        self.held = 0
+        self.held, self.settle_now = 0, self.g.settle_after     # settle_now: the hold's (learning_settle)
         self._L1, self._L2 = self._observer_gains(self.p.omega_observer)
         m, p = self.m, self.p
         self.dob = FlowDisturbanceObserver(m, p.omega_dob, self.Ts, p.dob_limit * m.K_q, p.dob_order)
@@ -116,7 +116,7 @@ class CascadeController(Sampled):
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
               "v_hat", "y_play", "holding", "e_int", "e_hold", "held", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
               "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev", "timing_state", "_gas_ff",
-              "_gas_peak", "comp", "rested")
+              "_gas_peak", "comp", "rested", "_hb", "settle_now")
     _PARTS = ("learner",)
 
     @property
@@ -416,5 +416,5 @@ class CascadeController(Sampled):
             return
         if not self.holding:
             self.e_int, self.e_hold = self.e_int + self.Ts * e, 0.0
-        elif g.neg_W * e > g.half_hold or g.neg_W * e < g.neg_hold or 0 <= g.settle_after < self.held:
+        elif g.neg_W * e > g.half_hold or g.neg_W * e < g.neg_hold or 0 <= self.settle_now < self.held:
             self.e_hold += g.hold_rate * e

@@ -5,7 +5,8 @@ from camless_fmu.physics.params.views cimport ControllerParamsView
 cdef class LawGains:
     cdef public double a_m, b_m, c_m, d_m, lam2, lam_2, kappa_o, eta_o, eta_i, eta_h, kappa_i, gb_i
     cdef public double neg_c_n, neg_W, half_hold, neg_hold, hold_rate, Q_hold, two_band, W_half, A_e
-    cdef public long settle_after
+    cdef public long settle_after, settle_learn
+    cdef public bint learn_hold
 
 cdef class Additions:
     cdef public bint position_surface, inner_integral, branch_from_play, disturbance_observer, charge
@@ -17,7 +18,7 @@ cdef class SampleData:
 
 cdef class HoldPhase:
     cpdef bint active(self, object c, SampleData s)
-    @cython.locals(n=long)
+    @cython.locals(n=long, learn=bint)
     cpdef tuple flow(self, object c, SampleData s)
 
 cdef class SetDownPhase:

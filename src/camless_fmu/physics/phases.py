@@ -40,6 +40,9 @@ class LawGains:
         self.neg_hold = -p.hold_opening
         self.hold_rate = p.hold_integral * p.Ts
         self.settle_after = int(round(p.hold_settle / p.Ts)) if p.hold_settle > 0.0 else -1   # samples; -1 never
+        # the learning's hold (learning_settle), where the inner loop is less than two samples late
+        self.learn_hold = p.learning and not p.paper_law and p.learning_settle > 0.0
+        self.settle_learn = int(round(p.learning_settle / p.Ts)) if self.learn_hold else self.settle_after
         self.Q_hold = -m.K_q * p.hold_opening
         self.two_band = 2.0 * p.seat_band
         self.W_half = m.W * 0.5
@@ -88,7 +91,10 @@ class HoldPhase:
     within twice the band: a noisy reading must not toggle hold and set-down, each hold start
     being a branch flip). Law: a small closing flow holds the valve (the law itself would read
     the seat reaction as a missing acceleration and lift the valve); the inner law runs with
-    ``eta_hold`` and the hold integral; the next lift-off starts with a charge.
+    ``eta_hold`` and the hold integral; the next lift-off starts with a charge. With learning,
+    from the dwell after the second event on and where the inner loop is less than two samples
+    late, the hold is that of ``hold_branch = 3`` and ``hold_settle = learning_settle``, so that
+    every dwell ends in one state (docs/model.md 5.11); the rule is chosen as the hold begins.
     """
 
     name = "hold"
@@ -99,6 +105,10 @@ class HoldPhase:
     def flow(self, c, s):
         if s.x_meas > 0.0 and c.on.set_down:
             c.landing_errors(s)    # the set-down reference goes on descending while a lift is seen
+        if not c.holding:          # a hold begins: the learning's (learning_settle) from the second dwell on
+            learn = c.g.learn_hold and c.timing.n_p < 2 and c.learner.events > 1
+            c._hb = 3 if learn else c._p.hold_branch
+            c.settle_now = c.g.settle_learn if learn else c.g.settle_after
         n = c.rested if c.holding else 0
         if n < REST_SAMPLES:       # hold_branch 3: the flip waits for the valve at rest, or REST_LIMIT
             n = n + 1 if abs(s.v_v) < REST_SPEED and s.x_meas <= c._half_band else 0
@@ -176,6 +186,6 @@ class ChargePhase(EventPhase):
         c.x_land = None
         Q, s_o = c.outer_law(s.x_ref - s.x_v, s.v_ref - s.v_v, s.a_ref - s.a_v, s)
         Q_ff = c.feedforward(s)
-        Q = c.charge(Q - c.d_hat, s.x_ref_host + c.learner.charge_lift)
+        Q = c.charge(Q - c.d_hat, s.x_ref_host + (c.learner.charge_lift if c.timing.n_p < 2 else 0.0))
         c.holding = False
         return Q, Q_ff, s_o

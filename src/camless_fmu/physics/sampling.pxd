@@ -16,6 +16,7 @@ cdef class Sampled:
     cdef public double F_gas_model, pred_d, p_hat, _x_rest, _gas_peak, comp, _ramp_step
     cdef public long k
     cdef public int q, rested
+    cdef public long _hb
     cdef public bint gas_armed, saturated, holding, _gas_ff, _branch_play
     cdef public object _dir_prev
 

@@ -81,6 +81,7 @@ class Sampled:
         self.y_play = None
         self.holding = False
         self.rested = 0         # samples of the hold with the valve at rest on its seat (hold_branch 3)
+        self._hb = self.p.hold_branch   # the hold's branch rule (3 where the learning sets the hold)
         self.a_ref_prev = None
         self.v_prev = None
 
@@ -229,7 +230,7 @@ class Sampled:
         """
         if self.y_play is None:
             self.y_play = 0.0
-        hb = self._p.hold_branch
+        hb = self._hb
         if not self.holding:
             self._branch(u)
         elif hb == 1 or (hb >= 2 and self.timing.n_p < 2):

@@ -129,9 +129,15 @@ class ControllerParams(_DriveParams):
     learning_landing_margin: float = P(30e-6, "m", 0, 1e-3, "height above the seat at which the learned end of "
                                        "the closing stroke leaves the valve for the set-down (the law alone aims at "
                                        "landing_margin)")
-    learning_charge: float = P(0.0, "", 0, 1, "share of the learned correction, where it raises the reference, that "
+    learning_charge: float = P(0.1, "", 0, 1, "share of the learned correction, where it raises the reference, that "
                                "the lift-off charge adds to its own reference while the valve still sits (0: none): "
-                               "a valve that lifts off late learns to charge sooner (docs/model.md 5.11)")
+                               "a valve that lifts off late learns to charge sooner; not taken where the inner loop "
+                               "is two samples late or more (Jacobi), where it overshoots (docs/model.md 5.11)")
+    learning_settle: float = P(0.5e-3, "s", 0, 1, "with learning, from the dwell after the second event on and "
+                               "where the inner loop is less than two samples late: the hold as hold_branch = 3 and "
+                               "hold_settle = this time set it, whatever they are, so that every dwell ends in one "
+                               "state, the same start of each event that the learning assumes (0: hold_branch and "
+                               "hold_settle as set; docs/model.md 5.11)")
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ cdef class ControllerParamsView(StageView):
     cdef public bint disturbance_observer, dob_in_landing, paper_law, hold, set_down, load_capture, load_model
     cdef public long outer_surface, learning_lead
     cdef public bint learning
-    cdef public double learning_gain, learning_cutoff, learning_forgetting, learning_limit, learning_landing_margin, learning_charge
+    cdef public double learning_gain, learning_cutoff, learning_forgetting, learning_limit, learning_landing_margin, learning_charge, learning_settle
 
 cdef class PIDParamsView(StageView):
     cdef public double kp_outer, ki_outer, kd_outer, kp_inner, ki_inner, kd_inner
