@@ -381,10 +381,11 @@ def test_drive_limited_counts_the_saturated_samples_up_to_the_largest_error():
 
 
 def test_the_charge_learns_the_late_lift_off_and_leaves_an_early_one_alone():
-    """Gauss-Seidel, learning on, the twelve physical connections. Plant 97 of the Monte-Carlo
-    lifts off late: with ``learning_charge = 0.2`` its error from cycle 6 stays within 0.2 %,
-    without it above 0.6 % (model.md 5.11). The nominal valve lifts off early, so the charge
-    takes nothing and its errors are the defaults' to the bit."""
+    """Gauss-Seidel, learning on (with its own hold, the default), the twelve physical
+    connections. Plant 97 of the Monte-Carlo lifts off late: with ``learning_charge = 0.2`` its
+    error from cycle 6 stays within 0.2 %, without the share above 0.6 % (model.md 5.11). The
+    nominal valve lifts off early, so the charge takes nothing and its errors are those without
+    the share, to the bit."""
     from camless_fmu.analysis.learning_report import _sets
     from camless_fmu.analysis.robustness import draw_plants
 
@@ -399,7 +400,8 @@ def test_the_charge_learns_the_late_lift_off_and_leaves_an_early_one_alone():
 
 def test_hold_branch_3_lands_the_valve_that_hovered_after_a_flip_while_still_descending():
     """Gauss-Seidel, learning on, ``learning_charge = 0.2``, the learning's own hold off
-    (``learning_settle = 0``: ``hold_branch`` as given), the twelve physical connections. Plant 26 of the Monte-Carlo begins its hold in cycle 7 with the valve still descending, and the
+    (``learning_settle = 0``: ``hold_branch`` as given), the twelve physical connections. Plant
+    26 of the Monte-Carlo begins its hold in cycle 7 with the valve still descending, and the
     flip to the rising branch at once (``hold_branch = 2``) opens its servo before the seat has
     stopped the valve: it hovers to the end of the dwell. With 3 the flip waits until the valve
     rests on its seat, and it lands in every cycle (model.md 5.11)."""
@@ -414,30 +416,35 @@ def test_hold_branch_3_lands_the_valve_that_hovered_after_a_flip_while_still_des
     assert all(v is not None and v < 0.1 for v in landing[3])
 
 
-def test_the_learning_holds_with_the_flip_at_rest_and_a_settled_hold_from_the_second_dwell():
+def test_the_learning_holds_with_the_flip_at_rest_and_a_settled_hold_after_the_second_event():
     """``learning_settle`` (model.md 5.11), the twelve physical connections, nominal plant. With
-    learning under Gauss-Seidel the dwells from the second on are held as ``hold_branch = 3`` and
-    ``hold_settle = learning_settle`` set them; the first cycle, its landing and its dwell are
-    those of the controller without learning, to the bit. Under Jacobi (the inner loop two
-    samples late) the hold is as ``hold_branch`` and ``hold_settle`` give it, and the lift-off
-    charge takes no share of the correction: ``learning_charge`` changes nothing there."""
+    learning under Gauss-Seidel the dwells after the second learned event on are held as
+    ``hold_branch = 3`` and ``hold_settle = learning_settle`` set them, and that changes the
+    later cycles; the first cycle, its landing and its dwell are those of the controller without
+    learning, to the bit. Under Jacobi (the inner loop two samples late) the hold is as
+    ``hold_branch`` and ``hold_settle`` give it, and the lift-off charge takes no share of the
+    correction, although there is one to take: ``learning_charge`` changes nothing there."""
     def holds(scheme, controller, cycles=4):
         seen = []
         r = run_cycles(cycles, scheme, params={"controller": controller}, traces=True,
                        each=lambda host, k: seen.append((host.controller._hb, host.controller.settle_now)))
-        return seen, r["cycles"]
+        return seen, r
 
-    settle = round(ControllerParams().learning_settle / ControllerParams().Ts)
-    assert settle == 25
+    Ts = ControllerParams().Ts
     seen, on = holds("gauss-seidel", {"learning": True})
-    assert seen == [(2, -1)] + [(3, settle)] * 3
+    assert seen == [(2, -1)] + [(3, round(ControllerParams().learning_settle / Ts))] * 3
     off = run_cycles(1, "gauss-seidel", params={"controller": {"learning": False}}, traces=True)["cycles"]
-    assert on[0]["x_v"] == off[0]["x_v"] and on[0]["landing"] == off[0]["landing"]
-    seen, _ = holds("gauss-seidel", {"learning": True, "learning_settle": 0.0, "hold_settle": 1e-3})
+    assert on["cycles"][0]["x_v"] == off[0]["x_v"] and on["cycles"][0]["landing"] == off[0]["landing"]
+    seen, as_set = holds("gauss-seidel", {"learning": True, "learning_settle": 0.0, "hold_settle": 1e-3})
     assert seen == [(2, 50)] * 4
+    _, plain = holds("gauss-seidel", {"learning": True, "learning_settle": 0.0})
+    x, x_plain = on["cycles"][1]["x_v"], plain["cycles"][1]["x_v"]    # event 2 and the dwell after it
+    seated = next(k for k in range(x.index(max(x)), len(x)) if x[k] <= ControllerParams().seat_band)
+    assert x[:seated] == x_plain[:seated] and x != x_plain     # event 2 from the first dwell as set
     seen, on = holds("jacobi", {"learning": True})
     assert seen == [(2, -1)] * 4
+    assert max(on["host"].controller.learner.u[:3]) > 0.0        # a raising correction before the lift-off
     seen, _ = holds("jacobi", {"learning": True, "hold_branch": 1, "hold_settle": 1e-3})
     assert seen == [(1, 50)] * 4
     _, without_share = holds("jacobi", {"learning": True, "learning_charge": 0.0})
-    assert [c["x_v"] for c in on] == [c["x_v"] for c in without_share]
+    assert [c["x_v"] for c in on["cycles"]] == [c["x_v"] for c in without_share["cycles"]]

@@ -44,8 +44,8 @@ so a valve that lifted off late is charged sooner in the next event; one that li
 is left to the charge as designed (its correction is not taken: lowering the charge from
 event to event moved the lift-off by whole samples back and forth on the nominal plant). The
 controller takes it only where its inner loop is less than two samples late (under Jacobi the
-lift-off, seen a sample late, makes it overshoot), and there, from the second dwell on, holds
-each dwell so that it ends in one state (``learning_settle``, :class:`~camless_fmu.physics.phases.HoldPhase`).
+lift-off, seen a sample late, makes it overshoot), and there, from the dwell after the second
+learned event on, holds each dwell so that it ends in one state (``learning_settle``, :class:`~camless_fmu.physics.phases.HoldPhase`).
 
 **Update** (at the end of event j, on its own samples)::
 

@@ -92,8 +92,8 @@ class HoldPhase:
     being a branch flip). Law: a small closing flow holds the valve (the law itself would read
     the seat reaction as a missing acceleration and lift the valve); the inner law runs with
     ``eta_hold`` and the hold integral; the next lift-off starts with a charge. With learning,
-    from the dwell after the second event on and where the inner loop is less than two samples
-    late, the hold is that of ``hold_branch = 3`` and ``hold_settle = learning_settle``, so that
+    from the dwell after the second learned event on and where the inner loop is less than two
+    samples late (as the controller finds it, :mod:`camless_fmu.physics.timing`), the hold is that of ``hold_branch = 3`` and ``hold_settle = learning_settle``, so that
     every dwell ends in one state (docs/model.md 5.11); the rule is chosen as the hold begins.
     """
 
@@ -105,7 +105,7 @@ class HoldPhase:
     def flow(self, c, s):
         if s.x_meas > 0.0 and c.on.set_down:
             c.landing_errors(s)    # the set-down reference goes on descending while a lift is seen
-        if not c.holding:          # a hold begins: the learning's (learning_settle) from the second dwell on
+        if not c.holding:          # a hold begins: the learning's (learning_settle) once two events are learned
             learn = c.g.learn_hold and c.timing.n_p < 2 and c.learner.events > 1
             c._hb = 3 if learn else c._p.hold_branch
             c.settle_now = c.g.settle_learn if learn else c.g.settle_after

@@ -133,7 +133,7 @@ class ControllerParams(_DriveParams):
                                "the lift-off charge adds to its own reference while the valve still sits (0: none): "
                                "a valve that lifts off late learns to charge sooner; not taken where the inner loop "
                                "is two samples late or more (Jacobi), where it overshoots (docs/model.md 5.11)")
-    learning_settle: float = P(0.5e-3, "s", 0, 1, "with learning, from the dwell after the second event on and "
+    learning_settle: float = P(0.5e-3, "s", 0, 1, "with learning, from the dwell after the second learned event on and "
                                "where the inner loop is less than two samples late: the hold as hold_branch = 3 and "
                                "hold_settle = this time set it, whatever they are, so that every dwell ends in one "
                                "state, the same start of each event that the learning assumes (0: hold_branch and "
