@@ -11,7 +11,7 @@ import pytest
 from camless_fmu.physics.controller import CascadeController
 from camless_fmu.physics.learning import CycleLearning, LandingTarget, zero_phase_lowpass
 from camless_fmu.physics.lift import LiftProfile
-from camless_fmu.physics.params import ControllerParams, LiftProfileParams
+from camless_fmu.physics.params import ControllerModel, ControllerParams, LiftProfileParams
 from camless_fmu.studies.cycles import CycleHost, run_cycles
 
 TS = 20e-6
@@ -222,12 +222,12 @@ def test_reset_clears_the_learning():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme, bound, land", [("gauss-seidel", 0.001, 0.05), ("jacobi", 0.005, 0.1)])
+@pytest.mark.parametrize("scheme, bound, land", [("gauss-seidel", 0.001, 0.05), ("jacobi", 0.002, 0.05)])
 def test_learning_in_closed_loop(scheme, bound, land):
     """The first cycle is that of the controller without learning, to the bit; the later ones
-    track better, the valve lands in each, and the learned correction stays bounded. Under
-    Gauss-Seidel from cycle 10 within the learning issue's targets, 0.1 % of the lift and
-    0.05 m/s (report learning); under Jacobi within 0.5 % (the target, 0.2 %, is not met)."""
+    track better, the valve lands in each, and the learned correction stays bounded. From cycle
+    10 within the learning issue's targets for the nominal plant (report learning): 0.1 % of the
+    lift under Gauss-Seidel, 0.2 % under Jacobi, landing within 0.05 m/s."""
     on = run_cycles(12, scheme, params={"controller": {"learning": True}}, traces=True)["cycles"]
     off = run_cycles(2, scheme, params={"controller": {"learning": False}}, traces=True)["cycles"]
     assert on[0]["x_v"] == off[0]["x_v"]
@@ -247,24 +247,25 @@ def _dwell_ends(controller: dict, cycles: int = 16):
 
 @pytest.mark.slow
 def test_a_settled_hold_ends_the_dwells_in_one_state_and_the_jacobi_learning_settles():
-    """docs/model.md 5.11: with learning under Jacobi the hold of the defaults ends each dwell
-    at another chamber pressure (the servo anywhere within its band), and the learned cycles
-    scatter; with hold_settle (and the rising branch) the dwells end at the same pressure,
-    the model's hold pressure V_H K_q (x_SK - x_null) = -3.44 MPa, and the learned error from
-    cycle 10 stays within 0.2 % of the lift (0.196 % measured): 14 of 16 dwells end within
-    0.1 MPa of it (two not yet settled when the event came), none with the defaults."""
-    from camless_fmu.physics.params import ControllerModel
+    """docs/model.md 5.11: with learning under Jacobi and the hold as set (``learning_settle =
+    0``) each dwell ends at another chamber pressure (the servo anywhere within its band), and
+    the learned cycles scatter; with the learning's hold (the default: settled, the rising branch,
+    the flip ramped) the dwells end at the same pressure, the model's hold pressure
+    V_H K_q (x_SK - x_null) = -3.44 MPa, and the learned error from cycle 10 stays within 0.2 %
+    of the lift (0.176 % measured): 13 of 16 dwells end within 0.1 MPa of it (the first one held
+    as set, two not yet settled when the event came), none with the hold as set."""
     m = ControllerModel()
     p_hold = -m.V_H * m.K_q * ControllerParams().hold_opening
 
     def at_hold(p):
         return sum(abs(x - p_hold) < 0.1e6 for x in p)
 
-    err, p = _dwell_ends({"learning": True})
+    err, p = _dwell_ends({"learning": True, "learning_settle": 0.0})
     assert max(p) - min(p) > 1e6 and at_hold(p) == 0 and max(err[9:]) > 0.003
-    err, p = _dwell_ends({"learning": True, "hold_settle": 0.5e-3, "hold_branch": 1})
+    err, p = _dwell_ends({"learning": True})
     assert at_hold(p) >= 12 and abs(p[-1] - p_hold) < 0.1e6
     assert max(err[9:]) <= 0.002
+
 
 @pytest.mark.slow
 def test_fmu_state_carries_the_learning(fmu_dir):
@@ -421,30 +422,42 @@ def test_the_learning_holds_with_the_flip_at_rest_and_a_settled_hold_after_the_s
     learning under Gauss-Seidel the dwells after the second learned event on are held as
     ``hold_branch = 3`` and ``hold_settle = learning_settle`` set them, and that changes the
     later cycles; the first cycle, its landing and its dwell are those of the controller without
-    learning, to the bit. Under Jacobi (the inner loop two samples late) the hold is as
-    ``hold_branch`` and ``hold_settle`` give it, and the lift-off charge takes no share of the
-    correction, although there is one to take: ``learning_charge`` changes nothing there."""
-    def holds(scheme, controller, cycles=4):
+    learning, to the bit. Under Jacobi (the inner loop two samples late) the learning's hold is
+    the settled one with the rising branch, its flip ramped over ``LEARN_RAMP``, the update's
+    lead grows by the valve's measured delay (3 samples), and the lift-off charge takes no share
+    of the correction, although there is one to take: ``learning_charge`` changes nothing there."""
+    from camless_fmu.physics.phases import LEARN_RAMP
+
+    from camless_fmu.analysis.learning_report import _sets
+    from camless_fmu.analysis.robustness import draw_plants
+
+    def holds(scheme, controller, cycles=4, plant=None):
         seen = []
-        r = run_cycles(cycles, scheme, params={"controller": controller}, traces=True,
+        r = run_cycles(cycles, scheme, params=_sets(controller, plant), traces=True,
                        each=lambda host, k: seen.append((host.controller._hb, host.controller.settle_now)))
-        return seen, r
+        c = r["host"].controller
+        return seen, r, (c._ramp_now, c.learner.lead + c.learner.delay)
 
     Ts = ControllerParams().Ts
-    seen, on = holds("gauss-seidel", {"learning": True})
-    assert seen == [(2, -1)] + [(3, round(ControllerParams().learning_settle / Ts))] * 3
+    settle = round(ControllerParams().learning_settle / Ts)
+    seen, on, (ramp, lead) = holds("gauss-seidel", {"learning": True})
+    assert seen == [(2, -1)] + [(3, settle)] * 3 and ramp == 0.0 and lead == ControllerParams().learning_lead
     off = run_cycles(1, "gauss-seidel", params={"controller": {"learning": False}}, traces=True)["cycles"]
     assert on["cycles"][0]["x_v"] == off[0]["x_v"] and on["cycles"][0]["landing"] == off[0]["landing"]
-    seen, as_set = holds("gauss-seidel", {"learning": True, "learning_settle": 0.0, "hold_settle": 1e-3})
+    seen, _, _ = holds("gauss-seidel", {"learning": True, "learning_settle": 0.0, "hold_settle": 1e-3})
     assert seen == [(2, 50)] * 4
-    _, plain = holds("gauss-seidel", {"learning": True, "learning_settle": 0.0})
+    _, plain, _ = holds("gauss-seidel", {"learning": True, "learning_settle": 0.0})
     x, x_plain = on["cycles"][1]["x_v"], plain["cycles"][1]["x_v"]    # event 2 and the dwell after it
     seated = next(k for k in range(x.index(max(x)), len(x)) if x[k] <= ControllerParams().seat_band)
     assert x[:seated] == x_plain[:seated] and x != x_plain     # event 2 from the first dwell as set
-    seen, on = holds("jacobi", {"learning": True})
-    assert seen == [(2, -1)] * 4
-    assert max(on["host"].controller.learner.u[:3]) > 0.0        # a raising correction before the lift-off
-    seen, _ = holds("jacobi", {"learning": True, "hold_branch": 1, "hold_settle": 1e-3})
+    seen, on, (ramp, lead) = holds("jacobi", {"learning": True})
+    assert seen == [(2, -1)] + [(1, settle)] * 3 and lead == ControllerParams().learning_lead + 3
+    m = ControllerModel()
+    assert ramp == 2.0 * m.a_hyst / m.b_hyst * Ts / LEARN_RAMP
+    seen, _, _ = holds("jacobi", {"learning": True, "learning_settle": 0.0, "hold_branch": 1, "hold_settle": 1e-3})
     assert seen == [(1, 50)] * 4
-    _, without_share = holds("jacobi", {"learning": True, "learning_charge": 0.0})
-    assert [c["x_v"] for c in on["cycles"]] == [c["x_v"] for c in without_share["cycles"]]
+    late = draw_plants(200)[97]                                   # lifts off late: a raising correction
+    _, share, _ = holds("jacobi", {"learning": True}, 3, late)
+    assert max(share["host"].controller.learner.u[:8]) > 0.0      # before the lift-off, to take
+    _, without_share, _ = holds("jacobi", {"learning": True, "learning_charge": 0.0}, 3, late)
+    assert [c["x_v"] for c in share["cycles"]] == [c["x_v"] for c in without_share["cycles"]]

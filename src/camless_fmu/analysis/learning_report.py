@@ -13,9 +13,10 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
 * other settings of the learning and of the hold (:data:`VARIANTS`: under Gauss-Seidel the
   learning without its hold (``learning_settle = 0``), without the lift-off charge's share
   (``learning_charge = 0``), without both (the learning alone), a larger share and other settling
-  times; under Jacobi, where neither acts, a lower learning gain or Q-filter corner, a hold that
-  settles every dwell, with the flip to the rising branch ramped), against the nominal figure
-  and the Monte-Carlo: the trade-off the defaults sit on;
+  times; under Jacobi, where the share is not taken and the lead grows by 3 samples, the learning
+  without its hold, without the longer lead (``learning_lead = 12``), without both, other
+  settling times and a lower gain), against the nominal figure and the Monte-Carlo: the
+  trade-off the defaults sit on;
 * where the drive is the limit: the Monte-Carlo's plants above 0.5 % in cycle 12 whose drive
   voltage stood at its limit before their largest error;
 * the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
@@ -57,12 +58,12 @@ VARIANTS = (("gauss-seidel", {"learning_settle": 0.0, "learning_charge": 0.0}),
             ("gauss-seidel", {"learning_charge": 0.2}),
             ("gauss-seidel", {"learning_settle": 0.25e-3}),
             ("gauss-seidel", {"learning_settle": 1e-3}),
-            ("jacobi", {"learning_gain": 0.5, "learning_cutoff": 2000.0}),
-            ("jacobi", {"learning_gain": 0.5, "learning_cutoff": 1000.0}),
-            ("jacobi", {"learning_cutoff": 1000.0}),
-            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1}),
-            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.4e-3}),
-            ("jacobi", {"hold_settle": 0.5e-3, "hold_branch": 1, "hold_ramp": 0.8e-3}))
+            ("jacobi", {"learning_settle": 0.0, "learning_lead": 12}),
+            ("jacobi", {"learning_settle": 0.0}),
+            ("jacobi", {"learning_lead": 12}),
+            ("jacobi", {"learning_settle": 0.25e-3}),
+            ("jacobi", {"learning_settle": 1e-3}),
+            ("jacobi", {"learning_gain": 0.5}))
 
 
 def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = None) -> dict:

@@ -116,7 +116,7 @@ class CascadeController(Sampled):
               "x_p_ref", "s_outer", "s_inner", "F_gas_model", "saturated", "a_ref_prev", "p_hat",
               "v_hat", "y_play", "holding", "e_int", "e_hold", "held", "ex_int", "v_prev", "meas_prev", "y_hist", "x_land",
               "dob_state", "d_hat", "xp_hist", "charging", "F_liftoff", "p_charge", "pred_d", "v_ref_prev", "_dir_prev", "timing_state", "_gas_ff",
-              "_gas_peak", "comp", "rested", "_hb", "settle_now")
+              "_gas_peak", "comp", "rested", "_hb", "settle_now", "_ramp_now")
     _PARTS = ("learner",)
 
     @property
@@ -150,7 +150,7 @@ class CascadeController(Sampled):
          s.v_p) = self._timed_inputs(self.on.delay_compensation, x_v_ref, v_v_ref, a_v_ref, x_v, v_v, x_p, v_p,
                                      self._a_hat, F_gas)
         if self.on.learning:
-            s.x_ref += self.learner.sample(s.rest, self.charging, x_v_ref, v_v_ref, x_v)
+            s.x_ref += self.learner.sample(s.rest, self.charging, x_v_ref, v_v_ref, x_v, self._learn_delay())
         phase = self._phase(s)
         Q, Q_ff, s_o = phase.flow(self, s)
         self.phase, self.s_outer, self.Q_th_ref = phase, s_o, Q

@@ -133,6 +133,7 @@ class CycleLearning:
         self.landing = landing or LandingTarget(0.0, 1.0, 0.0, Ts)
         self.gain = gain
         self.lead = int(lead)
+        self.delay = 0        # the loop's extra delay the lead grows by [samples] (set each sample)
         self.a = math.exp(-2.0 * math.pi * cutoff * Ts)
         self.keep = 1.0 - forgetting
         self.limit = limit
@@ -185,13 +186,15 @@ class CycleLearning:
         return math.sqrt(sum(x * x for x in u) / len(u)) if u else 0.0
 
     # -- one sample --------------------------------------------------------------------------
-    def sample(self, rest: bool, seated: bool, x_ref: float, v_ref: float, x_v: float) -> float:
+    def sample(self, rest: bool, seated: bool, x_ref: float, v_ref: float, x_v: float, delay: int = 0) -> float:
         """The learning's part of a controller's sample: the reference as the host gave it (and
         whether it rests), whether the valve still sits (the charge before the lift-off), the
         measured lift. Returns the correction of the reference the outer law tracks [m], 0
         unless the valve is in flight; the error against :meth:`target` is learned in flight and
         in the tail after the event (none while the valve sits: the seat, not the reference,
-        holds it then)."""
+        holds it then). ``delay``: the samples by which the loop is later than designed; the
+        lead of the update grows by as much (so does T's lag)."""
+        self.delay = delay
         in_flight = not (rest or seated)
         e = self.target(rest, x_ref, v_ref) - x_v if in_flight or rest else 0.0
         u = self.step(rest, x_ref, v_ref, e, in_flight)
@@ -221,7 +224,7 @@ class CycleLearning:
         self.u_seen = 0.0
         if rest:
             if self.active:
-                if self.tail < self.lead and self.n > 0:
+                if self.tail < self.lead + self.delay and self.n > 0:
                     self.e_now.append(error)
                     self.tail += 1
                 else:
@@ -305,7 +308,7 @@ class CycleLearning:
             # another lift: what was learned was learned on another event
             self.u, self.X, self.peak, self.lift, self.events = [], X, peak, lift, 0
             return
-        m, gamma, keep, lim = self.lead, self.gain, self.keep, self.limit
+        m, gamma, keep, lim = self.lead + self.delay, self.gain, self.keep, self.limit
         Ne = len(e)
         last = e[Ne - 1]
         v = [keep * u_app[i] + gamma * (e[i + m] if i + m < Ne else last) for i in range(N)]

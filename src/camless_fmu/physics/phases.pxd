@@ -4,7 +4,7 @@ from camless_fmu.physics.params.views cimport ControllerParamsView
 
 cdef class LawGains:
     cdef public double a_m, b_m, c_m, d_m, lam2, lam_2, kappa_o, eta_o, eta_i, eta_h, kappa_i, gb_i
-    cdef public double neg_c_n, neg_W, half_hold, neg_hold, hold_rate, Q_hold, two_band, W_half, A_e
+    cdef public double neg_c_n, neg_W, half_hold, neg_hold, hold_rate, Q_hold, two_band, W_half, A_e, ramp_learn
     cdef public long settle_after, settle_learn
     cdef public bint learn_hold
 
@@ -18,7 +18,7 @@ cdef class SampleData:
 
 cdef class HoldPhase:
     cpdef bint active(self, object c, SampleData s)
-    @cython.locals(n=long, learn=bint)
+    @cython.locals(n=long, learn=bint, long_loop=bint)
     cpdef tuple flow(self, object c, SampleData s)
 
 cdef class SetDownPhase:

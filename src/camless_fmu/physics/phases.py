@@ -15,6 +15,10 @@ from __future__ import annotations
 
 from camless_fmu.physics.sampling import REST_LIMIT, REST_SAMPLES, REST_SPEED
 
+#: with learning where the inner loop is two samples late or more, the hold's flip to the rising
+#: branch is a ramp over this time [s] (as ``hold_ramp``; docs/model.md 5.11)
+LEARN_RAMP = 0.4e-3
+
 __all__ = ["LawGains", "Additions", "SampleData", "HoldPhase", "SetDownPhase", "EventPhase", "ChargePhase"]
 
 
@@ -43,6 +47,7 @@ class LawGains:
         # the learning's hold (learning_settle), where the inner loop is less than two samples late
         self.learn_hold = p.learning and not p.paper_law and p.learning_settle > 0.0
         self.settle_learn = int(round(p.learning_settle / p.Ts)) if self.learn_hold else self.settle_after
+        self.ramp_learn = 2.0 * m.a_hyst / m.b_hyst * p.Ts / LEARN_RAMP    # [V a sample], the Jacobi hold's flip
         self.Q_hold = -m.K_q * p.hold_opening
         self.two_band = 2.0 * p.seat_band
         self.W_half = m.W * 0.5
@@ -106,9 +111,11 @@ class HoldPhase:
         if s.x_meas > 0.0 and c.on.set_down:
             c.landing_errors(s)    # the set-down reference goes on descending while a lift is seen
         if not c.holding:          # a hold begins: the learning's (learning_settle) once two events are learned
-            learn = c.g.learn_hold and c.timing.n_p < 2 and c.learner.events > 1
-            c._hb = 3 if learn else c._p.hold_branch
+            learn = c.g.learn_hold and c.learner.events > 1
+            long_loop = c.timing.n_p >= 2
+            c._hb = (1 if long_loop else 3) if learn else c._p.hold_branch
             c.settle_now = c.g.settle_learn if learn else c.g.settle_after
+            c._ramp_now = c.g.ramp_learn if learn and long_loop else c._ramp_step
         n = c.rested if c.holding else 0
         if n < REST_SAMPLES:       # hold_branch 3: the flip waits for the valve at rest, or REST_LIMIT
             n = n + 1 if abs(s.v_v) < REST_SPEED and s.x_meas <= c._half_band else 0

@@ -13,7 +13,7 @@ cdef class Sampled:
     cdef public OuterPredictor outer_predictor
     cdef public list y_hist
     cdef public double Ts, V_in, _Vh, _deadband, _half_band, Q_th_ref, x_sk_ref, x_p_ref, s_outer, s_inner
-    cdef public double F_gas_model, pred_d, p_hat, _x_rest, _gas_peak, comp, _ramp_step
+    cdef public double F_gas_model, pred_d, p_hat, _x_rest, _gas_peak, comp, _ramp_step, _ramp_now
     cdef public long k
     cdef public int q, rested
     cdef public long _hb
@@ -31,6 +31,9 @@ cdef class Sampled:
                               double v_v, double x_p, double v_p, double a_hat, double F_gas)
 
     cpdef bint at_rest(self, double x_ref, double v_ref)
+
+    @cython.locals(t=LoopTiming)
+    cpdef long _learn_delay(self)
 
     @cython.locals(tm=LoopTiming, W=double, path=list, x_sk=list)
     cpdef tuple _retime(self, double x_ref, double v_ref, double a_ref, double j_ref, double x_v, double v_v,

@@ -45,6 +45,13 @@ class Sampled:
         self.timing = LoopTiming(Ts, self.predictor, p.reference_lead, p.delay_compensation and not self._paper())
         self.outer_predictor = OuterPredictor(m, Ts)
 
+    def _learn_delay(self) -> int:
+        """The samples by which the loop is later than designed, where the inner loop is two
+        samples late or more (the valve's measured delay; 0 otherwise): the learning's lead grows
+        by them (docs/model.md 5.11)."""
+        t = self.timing
+        return int(t.n_v + 0.5) if t.n_p >= 2 else 0
+
     def _paper(self) -> bool:
         """The paper's law as printed (every addition off): a parameter of the Lyapunov cascade."""
         return bool(getattr(self.p, "paper_law", False))
@@ -81,7 +88,8 @@ class Sampled:
         self.y_play = None
         self.holding = False
         self.rested = 0         # samples of the hold with the valve at rest on its seat (hold_branch 3)
-        self._hb = self.p.hold_branch   # the hold's branch rule (3 where the learning sets the hold)
+        self._hb = self.p.hold_branch   # the hold's branch rule and its ramp (the learning's hold sets them)
+        self._ramp_now = self._ramp_step
         self.a_ref_prev = None
         self.v_prev = None
 
@@ -241,7 +249,7 @@ class Sampled:
         if not self._p.hysteresis_compensation:
             return u
         c = self._Vh if self.q == 1 else -self._Vh
-        r = self._ramp_step
+        r = self._ramp_now
         if self.holding and r > 0.0:
             c = min(max(c, self.comp - r), self.comp + r)
         self.comp = c

@@ -119,7 +119,9 @@ class ControllerParams(_DriveParams):
     learning_gain: float = P(1.0, "", 0, 2, "learning gain gamma of the update: the part of an event's error that "
                              "corrects the next event's reference")
     learning_lead: int = P(15, "", 0, 200, "lead m of the update, in samples: the error m samples later corrects "
-                           "the reference of a sample (the outer loop's lag from its reference to the valve)",
+                           "the reference of a sample (the outer loop's lag from its reference to the valve); "
+                           "where the inner loop is two samples late or more it grows by the valve's measured "
+                           "delay (Jacobi: 3)",
                            kind="int")
     learning_cutoff: float = P(4000.0, "Hz", 0, 1e5, "corner frequency of the zero-phase Q-filter of the update "
                                "(what is faster is learned less, and not at all far above it)", lo_open=True)
@@ -133,11 +135,12 @@ class ControllerParams(_DriveParams):
                                "the lift-off charge adds to its own reference while the valve still sits (0: none): "
                                "a valve that lifts off late learns to charge sooner; not taken where the inner loop "
                                "is two samples late or more (Jacobi), where it overshoots (docs/model.md 5.11)")
-    learning_settle: float = P(0.5e-3, "s", 0, 1, "with learning, from the dwell after the second learned event on and "
-                               "where the inner loop is less than two samples late: the hold as hold_branch = 3 and "
-                               "hold_settle = this time set it, whatever they are, so that every dwell ends in one "
-                               "state, the same start of each event that the learning assumes (0: hold_branch and "
-                               "hold_settle as set; docs/model.md 5.11)")
+    learning_settle: float = P(0.5e-3, "s", 0, 1, "with learning, from the dwell after the second learned event on: "
+                               "the hold as hold_settle = this time and hold_branch = 3 set it where the inner loop "
+                               "is less than two samples late, hold_branch = 1 with the flip ramped over 0.4 ms "
+                               "where it is later (Jacobi), whatever they are, so that every dwell ends in one "
+                               "state, the same start of each event that the learning assumes (0: hold_branch, "
+                               "hold_settle and hold_ramp as set; docs/model.md 5.11)")
 
 
 @dataclass(frozen=True)
