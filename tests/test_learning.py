@@ -346,7 +346,7 @@ def test_compiled_and_python_learning_give_the_same_trajectory(scheme):
 
 
 def test_harder_landings_pairs_each_plant_with_itself_without_learning():
-    from camless_fmu.analysis.learning_report import harder_landings
+    from camless_fmu.analysis.learning_stats import harder_landings
 
     def rows(*landings):
         return [dict(landing=[0.05, v]) for v in landings]
@@ -361,6 +361,26 @@ def test_harder_landings_pairs_each_plant_with_itself_without_learning():
     with pytest.raises(ValueError, match="2 plants with learning, 1 without"):
         harder_landings(rows(0.1, 0.2), rows(0.1))
 
+
+def test_repeatability_counts_the_plants_whose_cycles_scatter():
+    from camless_fmu.analysis.learning_stats import repeatability
+
+    def plant(errors, landings):
+        return dict(error=errors, landing=landings)
+
+    rows = [plant([0.002, 0.002, 0.002], [0.03, 0.03, 0.03]),      # repeats
+            plant([0.002, 0.009, 0.003], [0.03, 0.05, 0.04]),      # error scatters by 0.7 %
+            plant([0.004, 0.004, 0.005], [0.02, 0.25, 0.03]),      # landing scatters by 0.23 m/s
+            plant([0.004, 0.004, 0.004], [0.02, None, 0.02]),      # lands in some cycles only
+            plant([0.004, 0.004, 0.004], [None, None, None])]      # never lands, every cycle alike
+    r = repeatability(rows, cycles=(0, 3))
+    assert r["scattered"] == 3 and r["error_scattered"] == 1 and r["landing_scattered"] == 2
+    assert r["error_range_p95"] == pytest.approx(0.007)
+    assert math.isinf(r["landing_range_p95"])
+    # the cycles measured: only the first two
+    r = repeatability(rows, cycles=(0, 2))
+    assert r["error_scattered"] == 1 and r["landing_scattered"] == 2
+    assert repeatability(rows[:1], cycles=(0, 3))["landing_range_p95"] == 0.0
 
 def test_drive_limited_counts_the_saturated_samples_up_to_the_largest_error():
     from camless_fmu.studies.cycles import LIMIT_WINDOW, cycle_figures

@@ -15,10 +15,13 @@ connections, 8000 rpm, 700 N, 20 us, Gauss-Seidel (controller first) and Jacobi:
   (``learning_charge = 0``), without both (the learning alone), a larger share and other settling
   times; under Jacobi, where the share is not taken and the lead grows by 3 samples, the learning
   without its hold, without the longer lead (``learning_lead = 12``), without both, other
-  settling times and a lower gain), against the nominal figure and the Monte-Carlo: the
-  trade-off the defaults sit on;
+  settling times, a lower gain and other learned landing heights), against the nominal figure
+  and the Monte-Carlo: the trade-off the defaults sit on;
 * where the drive is the limit: the Monte-Carlo's plants above 0.5 % in cycle 12 whose drive
   voltage stood at its limit before their largest error;
+* whether the loop repeats (:func:`repeatability`): the Monte-Carlo's plants whose error or
+  landing scatters from cycle to cycle over cycles 6-12, with and without learning (what does
+  not repeat, learning does not remove);
 * the convergence condition (L5) of :mod:`camless_fmu.physics.learning` with the outer loop's
   transfer from the correction to the valve measured on the nominal plant and on the first
   plants of the Monte-Carlo, both schemes (a correction pulse in one event against the same
@@ -41,11 +44,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from camless_fmu.analysis.learning_stats import (HARD, REPEAT, SCATTER_ERROR, SCATTER_LANDING,  # noqa: E402
+                                                 cycle_stats, harder_landings, landing_or_inf, percentile,
+                                                 repeatability, settle_cycles)
 from camless_fmu.analysis.robustness import draw_plants  # noqa: E402
 from camless_fmu.physics.params import ControllerParams  # noqa: E402
 from camless_fmu.studies.cycles import run_cycles  # noqa: E402
 
-__all__ = ["report_learning", "convergence_bound", "measured_transfer", "harder_landings", "SCHEMES"]
+__all__ = ["report_learning", "convergence_bound", "measured_transfer", "SCHEMES"]
 
 SCHEMES = (("Gauss-Seidel, controller first", "gauss-seidel"), ("Jacobi", "jacobi"))
 ON, OFF = {"learning": True}, {"learning": False}
@@ -63,7 +69,9 @@ VARIANTS = (("gauss-seidel", {"learning_settle": 0.0, "learning_charge": 0.0}),
             ("jacobi", {"learning_lead": 12}),
             ("jacobi", {"learning_settle": 0.25e-3}),
             ("jacobi", {"learning_settle": 1e-3}),
-            ("jacobi", {"learning_gain": 0.5}))
+            ("jacobi", {"learning_gain": 0.5}),
+            ("jacobi", {"learning_landing_margin": 20e-6}),
+            ("jacobi", {"learning_landing_margin": 45e-6}))
 
 
 def _sets(controller: dict, plant: dict | None = None, hydraulic: dict | None = None) -> dict:
@@ -88,16 +96,6 @@ def _run(n, scheme, controller, **kw) -> dict:
     except Exception as e:  # noqa: BLE001 - a plant that fails is a row, not the end of the report
         return dict(error=[math.nan] * n, landing=[None] * n, learned=[None] * n, limited=[None] * n,
                     failed=f"{type(e).__name__}: {e}")
-
-
-def _land(x) -> float:
-    return math.inf if x is None else x
-
-
-def _pct(a, q) -> float:
-    a = np.asarray(a, dtype=float)
-    a = a[~np.isnan(a)]
-    return float(np.percentile(a, q, method="inverted_cdf")) if len(a) else math.nan
 
 
 # -- convergence ------------------------------------------------------------------------------------
@@ -164,46 +162,12 @@ def _convergence(n_plants: int) -> dict:
 
 
 # -- the runs -----------------------------------------------------------------------------------
-def _settle(err, start, stop, band=1.2) -> int:
-    """Cycles after ``start`` until every later cycle of [start, stop) is within ``band`` times
-    the largest of the segment's last five (or 0.02 points of the lift above it)."""
-    ref = float(np.max(err[stop - 5:stop]))
-    lim = max(band * ref, ref + 2e-4)
-    for k in range(start, stop):
-        if all(e <= lim for e in err[k:stop]):
-            return k - start
-    return stop - start
-
-
 def _monte_carlo(n: int, cycles: int) -> dict:
     plants = draw_plants(200)[:n]
     out = {}
     for _, scheme in SCHEMES:
         out[scheme] = {w: [_run(cycles, scheme, c, plant=p) for p in plants] for w, c in (("on", ON), ("off", OFF))}
     return out
-
-
-def _mc_stats(rows, k) -> dict:
-    e = [r["error"][k] for r in rows]
-    land = [_land(r["landing"][k]) for r in rows]
-    return dict(p50=_pct(e, 50), p95=_pct(e, 95), max=float(np.nanmax(e)), landing_p95=_pct(land, 95),
-                not_landed=int(sum(math.isinf(x) for x in land)))
-
-
-def harder_landings(on: list, off: list, k: int = -1):
-    """The plants whose landing in cycle ``k`` is harder with learning (``on``) than without it
-    (``off``, the same plants in the same order; not landed counts as infinitely hard): their
-    number, and the worst as (plant index, landing without, landing with) or None."""
-    if len(on) != len(off):
-        raise ValueError(f"{len(on)} plants with learning, {len(off)} without")
-    worst, n = None, 0
-    for i, (a, b) in enumerate(zip(on, off)):
-        with_, without = _land(a["landing"][k]), _land(b["landing"][k])
-        if with_ > without:
-            n += 1
-            if worst is None or with_ - without > worst[2] - worst[1]:
-                worst = (i, without, with_)
-    return n, worst
 
 
 def _variants(n_plants: int) -> list:
@@ -259,7 +223,7 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     acc = []
     for label, s in SCHEMES:
         on, off = nom[s]["on"], nom[s]["off"]
-        acc.append([label, f"{100 * max(on['error'][9:]):.3f}", f"{max(map(_land, on['landing'][9:])):.3f}",
+        acc.append([label, f"{100 * max(on['error'][9:]):.3f}", f"{max(map(landing_or_inf, on['landing'][9:])):.3f}",
                     "yes" if on["error"][0] == off["error"][0] else "no", f"{100 * max(off['error'][9:]):.3f}"])
     t += "\n" + _table(["scheme", "error from cycle 10 [%]", "landing from cycle 10 [m/s]",
                         "cycle 1 as without learning", "without learning, from cycle 10 [%]"], acc)
@@ -268,16 +232,17 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     for label, s in SCHEMES:
         for w in ("on", "off"):
             r = mc[s][w]
-            c1, c12 = _mc_stats(r, 0), _mc_stats(r, -1)
+            c1, c12 = cycle_stats(r, 0), cycle_stats(r, -1)
             worse = sum(x["error"][-1] > x["error"][0] for x in r)
             rows.append([label, "learning" if w == "on" else "without", f"{100 * c1['p95']:.2f}",
                          f"{100 * c12['p50']:.2f}", f"{100 * c12['p95']:.2f}", f"{100 * c12['max']:.2f}",
-                         f"{c12['landing_p95']:.3f}", c12["not_landed"], worse,
+                         f"{c12['landing_p95']:.3f}", c12["hard"], c12["not_landed"], worse,
                          _harder(mc[s]["on"], mc[s]["off"]) if w == "on" else ""])
     t += (f"\n### Monte-Carlo: the robustness report's first {n_plants} plants, 12 cycles each\n\n"
           + _table(["scheme", "", "cycle 1 error p95 [%]", "cycle 12 error p50 [%]", "p95 [%]", "max [%]",
-                    "cycle 12 landing p95 [m/s]", "cycle 12 not landed", "plants whose cycle 12 is worse than "
-                    "their cycle 1", "plants whose cycle-12 landing is harder than without learning (the worst: "
+                    "cycle 12 landing p95 [m/s]", f"cycle 12: plants landing above {HARD:g} m/s or not at all",
+                    "cycle 12 not landed", "plants whose cycle 12 is worse than their cycle 1",
+                    "plants whose cycle-12 landing is harder than without learning (the worst: "
                     "plant, without -> with [m/s])"], rows))
     rows = []
     for label, s in SCHEMES:
@@ -295,15 +260,30 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
           + _table(["scheme", "plants above 0.5 %", "of them drive-limited (plants)",
                     "the others, the worst first (cycle-12 error)"], rows))
     rows = []
+    for label, s in SCHEMES:
+        for w in ("on", "off"):
+            r = repeatability(mc[s][w])
+            rows.append([label, "learning" if w == "on" else "without", r["scattered"], r["error_scattered"],
+                         f"{100 * r['error_range_p95']:.2f}", r["landing_scattered"],
+                         f"{r['landing_range_p95']:.3f}"])
+    t += (f"\nDoes the loop repeat? Learning removes the part of the error that repeats from cycle to cycle. Over "
+          f"cycles {REPEAT[0] + 1}-{REPEAT[1]} of each plant: the range of its error and of its landing (a cycle "
+          f"not landed counts as infinitely hard), and the plants whose range exceeds {100 * SCATTER_ERROR:g} % of the "
+          f"lift or {SCATTER_LANDING:g} m/s.\n\n"
+          + _table(["scheme", "", "plants that scatter (either)",
+                    f"plants whose error scatters by more than {100 * SCATTER_ERROR:g} %", "p95 of the error range [%]",
+                    f"plants whose landing scatters by more than {SCATTER_LANDING:g} m/s",
+                    "p95 of the landing range [m/s]"], rows))
+    rows = []
     label = dict((s, lab) for lab, s in SCHEMES)
     base = [dict(scheme=s, settings=None, nominal=nom[s]["on"], monte_carlo=mc[s]["on"]) for s in S]
     for g in base + d["variants"]:
         r, n, s = g["monte_carlo"], g["nominal"], g["scheme"]
-        c12 = _mc_stats(r, -1)
-        hardest = [max(map(_land, x["landing"][1:])) for x in r]
+        c12 = cycle_stats(r, -1)
+        hardest = [max(map(landing_or_inf, x["landing"][1:])) for x in r]
         what = "defaults" if g["settings"] is None else ", ".join(f"{k} = {v:g}" for k, v in g["settings"].items())
-        rows.append([label[s], what, f"{100 * max(n['error'][9:]):.3f} / {max(map(_land, n['landing'][9:])):.3f}",
-                     f"{100 * c12['p95']:.2f}", f"{c12['landing_p95']:.3f}", f"{_pct(hardest, 95):.3f}",
+        rows.append([label[s], what, f"{100 * max(n['error'][9:]):.3f} / {max(map(landing_or_inf, n['landing'][9:])):.3f}",
+                     f"{100 * c12['p95']:.2f}", f"{c12['landing_p95']:.3f}", f"{percentile(hardest, 95):.3f}",
                      sum(x["error"][-1] > x["error"][0] for x in r), _harder(r, mc[s]["off"]),
                      sum(v is None for x in r for v in x["landing"])])
     t += (f"\n### Other settings of the learning and of the hold (the same {n_plants} plants, 12 cycles)\n\n"
@@ -317,7 +297,7 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                     f"cycles not landed (of {12 * n_plants})"], rows))
     rows = []
     for k in range(12):
-        rows.append([k + 1] + [f"{100 * _mc_stats(mc[s][w], k)['p95']:.2f} / {_mc_stats(mc[s][w], k)['landing_p95']:.3f}"
+        rows.append([k + 1] + [f"{100 * cycle_stats(mc[s][w], k)['p95']:.2f} / {cycle_stats(mc[s][w], k)['landing_p95']:.3f}"
                                for s in S for w in ("on", "off")])
     t += ("\nThe learning curve on these plants: p95 of the error [%] / p95 of the landing [m/s] per cycle.\n\n"
           + _table(["cycle", "GS, learning", "GS, without", "Jacobi, learning", "Jacobi, without"], rows))
@@ -327,7 +307,7 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
             g = d["gas"][s][w]
             e = np.array(g["error"])
             rows.append([label, "learning" if w == "on" else "without", f"{100 * e.mean():.3f}",
-                         f"{100 * e.max():.3f} (cycle {int(e.argmax()) + 1})", f"{max(map(_land, g['landing'])):.3f}"])
+                         f"{100 * e.max():.3f} (cycle {int(e.argmax()) + 1})", f"{max(map(landing_or_inf, g['landing'])):.3f}"])
     t += ("\n### Gas-force peak drawn per cycle within +-30 %, 50 cycles\n\n"
           + _table(["scheme", "", "mean error [%]", "worst cycle [%]", "worst landing [m/s]"], rows))
     rows, settle = [], []
@@ -337,8 +317,8 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     for label, s in SCHEMES:
         on, off = d["speed"][s]["on"], d["speed"][s]["off"]
         worse_e = [k + 1 for k in range(len(SPEEDS)) if on["error"][k] > off["error"][k]]
-        worse_l = [k + 1 for k in range(len(SPEEDS)) if _land(on["landing"][k]) > _land(off["landing"][k])]
-        settle.append([label, _settle(on["error"], 10, 20), _settle(on["error"], 20, 30),
+        worse_l = [k + 1 for k in range(len(SPEEDS)) if landing_or_inf(on["landing"][k]) > landing_or_inf(off["landing"][k])]
+        settle.append([label, settle_cycles(on["error"], 10, 20), settle_cycles(on["error"], 20, 30),
                        ", ".join(map(str, worse_e)) or "none", ", ".join(map(str, worse_l)) or "none"])
     t += ("\n### Engine speed 8000 -> 6000 -> 8000 rpm within the run (the lift profile's speed changed at the "
           "cycle boundary)\n\n" + _table(["cycle", "rpm", "GS, learning", "GS, without", "Jacobi, learning",
@@ -350,7 +330,7 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     for label, s in SCHEMES:
         e, u = np.array(d["soak"][s]["error"]), np.array(d["soak"][s]["learned"])
         rows.append([label, soak, f"{100 * e[9:].max():.3f}", f"{100 * e[10:110].mean():.3f}",
-                     f"{100 * e[-100:].mean():.3f}", f"{max(map(_land, d['soak'][s]['landing'][9:])):.3f}",
+                     f"{100 * e[-100:].mean():.3f}", f"{max(map(landing_or_inf, d['soak'][s]['landing'][9:])):.3f}",
                      f"{1e6 * u.max():.1f}", f"{1e6 * u[10:110].mean():.1f}", f"{1e6 * u[-100:].mean():.1f}"])
     t += (f"\n### {soak} cycles\n\n" + _table(["scheme", "cycles", "max error from cycle 10 [%]",
                                               "mean error, cycles 11-110 [%]", "mean error, last 100 [%]",
@@ -373,7 +353,7 @@ def _plot(d: dict, out: Path):
         for w, ls in (("on", "-"), ("off", "--")):
             e = 100 * np.array(d["nominal"][s][w]["error"])
             ax[0].plot(np.arange(1, len(e) + 1), e, ls, marker="o", ms=3, label=f"{label}, {w}")
-            p95 = [100 * _mc_stats(d["monte_carlo"][s][w], k)["p95"] for k in range(12)]
+            p95 = [100 * cycle_stats(d["monte_carlo"][s][w], k)["p95"] for k in range(12)]
             ax[1].plot(np.arange(1, 13), p95, ls, marker="o", ms=3, label=f"{label}, {w}")
         ax[2].plot(1e6 * np.array(d["soak"][s]["learned"]), label=label)
     ax[0].set_title("nominal plant")
