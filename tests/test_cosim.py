@@ -10,6 +10,7 @@ from camless_fmu.cli import main as cli
 from conftest import rewrite_zip
 from camless_fmu.cosim.master import Master
 from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
+from camless_fmu.studies.checks import InputError
 from camless_fmu.studies.runner import run_scenario
 from camless_fmu.studies.scenario import ScenarioError, load_scenario, scenario_from_dict
 from camless_fmu.cosim.system import SystemError_, default_system, read_ssp, validate_system, write_ssp
@@ -142,13 +143,13 @@ def _write(tmp_path, text, name="s.toml"):
 @pytest.mark.parametrize("text,msg", [
     ('name = "x"\nstop = 1\n', "unknown key(s) stop"),
     ('description = "no name"\n', "missing required key 'name'"),
-    ('name = "x"\nstep = "fast"\n', "key 'step' must be of type float"),
-    ('name = "x"\nstep = -1.0\n', "must be a positive finite number"),
+    ('name = "x"\nstep = "fast"\n', "step = 'fast' is not a number; its range is (0, 0.01] s"),
+    ('name = "x"\nstep = -1.0\n', "step = -1 s is outside its range (0, 0.01] s"),
     ('name = "x"\nscheme = "magic"\n', "'jacobi' or 'gauss-seidel'"),
     ('name = "x"\nsystem = "missing.ssp"\n', "does not exist"),
     ('name = "x"\n[replace]\ncontroller = "none.fmu"\n', "does not exist"),
     ('name = "x"\nplots = ["pie"]\n', "unknown plot(s) pie"),
-    ('name = "x"\n[parameters.lift]\nrpm = "fast"\n', "must be a number"),
+    ('name = "x"\n[parameters.lift]\nrpm = [1, 2]\n', "must be a number, a boolean or a text"),
     ('name = "x"\ncycles = 1\nstop_time = 0.01\n', "either 'cycles' or 'stop_time'"),
     ('name = "x\n', "not valid TOML"),
 ])
@@ -169,7 +170,7 @@ def test_unknown_component_or_parameter_in_a_scenario(fmu_dir, tmp_path):
     with pytest.raises(SystemError_, match="no component 'pump'"):
         run_scenario(sc, out_dir=tmp_path, fmu_dir=fmu_dir)
     sc = scenario_from_dict({"name": "x", "parameters": {"lift": {"rmp": 1.0}}})
-    with pytest.raises(SystemError_, match="no parameter 'rmp'"):
+    with pytest.raises(InputError, match="no parameter 'rmp'; did you mean 'rpm'"):
         run_scenario(sc, out_dir=tmp_path, fmu_dir=fmu_dir)
 
 
@@ -259,12 +260,14 @@ def test_cli_run_default_writes_the_result_folder(fmu_dir, tmp_path, monkeypatch
 
 
 def test_failed_run_keeps_what_it_computed(fmu_dir, tmp_path, capsys):
+    """Each value within its declared range, the combination refused by the piezo FMU at its
+    first step (the coupling k^2 = D_x D_y K_x / C_z reaches 5 with a tenth of the capacitance)."""
     sc = tmp_path / "bad.toml"
-    sc.write_text('name = "bad"\ncycles = 1.0\n[parameters.controller]\n"model.K_q" = -1.0\n')
+    sc.write_text('name = "bad"\ncycles = 1.0\n[parameters.piezo]\nC_z = 1e-6\n')
     rc = cli(["run", str(sc), "--fmus", str(fmu_dir), "--out", str(tmp_path / "r"), "--no-progress"])
     err = capsys.readouterr().err
     assert rc == 1
-    assert "controller" in err and "model.K_q" in err and "INCOMPLETE" in err
+    assert "piezo" in err and "coupling" in err and "INCOMPLETE" in err
     folder = next((tmp_path / "r").iterdir())
     meta = json.loads((folder / "metadata.json").read_text())
     assert meta["status"] == "failed" and (folder / "INCOMPLETE").exists()

@@ -25,8 +25,11 @@ def _longest_at_extreme(t, V) -> float:
     return longest * dt
 
 
-def metrics(res: Result, lift: float | None = None) -> dict:
+def metrics(res: Result, lift: float | None = None, drive_limit: float | None = None) -> dict:
     """Tracking and force figures of a run (SI units).
+
+    ``drive_limit`` [V]: the top of the drive voltage range (the piezo stack's ``V_max``);
+    ``drive_at_limit_time`` [s] is then the time the drive ``V_in`` spends at it (or above).
 
     ``max_position_error`` counts every sample in which the reference is above zero (so the
     landing margins, which keep the valve above a reference that ends on the seat on purpose,
@@ -63,6 +66,11 @@ def metrics(res: Result, lift: float | None = None) -> dict:
         V = s["controller.V_in"]
         out["V_in_min"], out["V_in_max"] = float(np.nanmin(V)), float(np.nanmax(V))
         out["drive_at_extreme_time"] = _longest_at_extreme(res.time, V)
+        if drive_limit is not None and len(res.time) > 1:
+            out["drive_limit"] = float(drive_limit)
+            # within a part in 1e9 of the limit: a drive clamped there, not one passing near it
+            at = np.asarray(V) >= drive_limit * (1.0 - 1e-9)
+            out["drive_at_limit_time"] = float(at.sum()) * float(res.time[1] - res.time[0])
     if "hydraulic.F_gas" in s:
         out["F_gas_peak"] = float(np.nanmax(s["hydraulic.F_gas"]))
     if "servo.F_load" in s:

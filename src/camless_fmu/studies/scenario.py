@@ -17,26 +17,30 @@ A scenario is a TOML file in ``scenarios/``::
     plots = ["position", "velocity", "voltage", "servo", "forces", "error"]
 
     [parameters.lift]                    # parameter values per component, SI units
-    rpm = 8000.0
+    rpm = 8000.0                         # checked against the FMU's declaration before the run
 
     [replace]                            # optional: component = "path/to/other.fmu"
     controller = "my_controller.fmu"
 
 Parsing is strict: an unknown key, a wrong type, a missing file or an unknown component stops
-before any simulation with a :class:`ScenarioError` naming the file and the key.
+before any simulation with a :class:`ScenarioError` naming the file and the key; a step, a number
+of cycles or a stop time outside :data:`SETTINGS` names its value, unit and range. The parameter
+values are checked against the declarations of the FMUs they set where the system is known
+(:func:`camless_fmu.studies.runner.prepare_run`).
 """
 
 from __future__ import annotations
 
-import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from camless_fmu.cosim.result import SCHEMES
+from camless_fmu.physics.params.base import P
+from camless_fmu.studies.checks import InputError, check_value, declaration_of_field
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "find_scenario", "list_scenarios",
-           "DEFAULT_RECORD", "PLOTS", "SCENARIO_DIR"]
+           "DEFAULT_RECORD", "PLOTS", "SCENARIO_DIR", "RunSettings", "SETTINGS"]
 
 PLOTS = ("position", "velocity", "voltage", "servo", "forces", "error")
 DEFAULT_RECORD = [
@@ -47,12 +51,29 @@ DEFAULT_RECORD = [
 ]
 SCENARIO_DIR = Path(__file__).resolve().parents[3] / "scenarios"
 
+
+@dataclass(frozen=True)
+class RunSettings:
+    """The numbers of a run besides the FMUs' parameters, with their ranges (the declarations
+    :data:`SETTINGS` the scenario files, the command line and the API are checked against)."""
+
+    step: float = P(20e-6, "s", 0, 1e-2, "communication step (beyond 10 ms the valve event, 2-6 ms "
+                    "of lift, falls between two exchanges)", lo_open=True)
+    cycles: float = P(1.0, "", 0, 1e4, "stop time in engine cycles (720 crank degrees at the lift "
+                      "profile's speed)", lo_open=True)
+    stop_time: float = P(0.015, "s", 0, 3600.0, "stop time", lo_open=True)
+    record_every: int = P(1, "", 1, 10 ** 9, "record every n-th communication point", kind="int")
+
+
+#: name -> :class:`~camless_fmu.studies.checks.Declaration` of each run setting
+SETTINGS = {f.name: declaration_of_field(f) for f in fields(RunSettings)}
+
 _KEYS = {"name": str, "description": str, "system": str, "controller": str, "cycles": float,
          "stop_time": float, "step": float, "scheme": str, "order": list, "record": list,
          "record_every": int, "plots": list, "parameters": dict, "replace": dict, "position_sensor": bool}
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario that cannot run; the message names the file and the key."""
 
 
@@ -113,6 +134,8 @@ def scenario_from_dict(data: dict, path: Path | None = None) -> Scenario:
     if "name" not in data:
         _fail(where, "missing required key 'name'")
     for k, v in data.items():
+        if k in SETTINGS:
+            continue            # checked below, against its declaration
         t = _KEYS[k]
         ok = isinstance(v, t) and not isinstance(v, bool) if t in (int, float) else isinstance(v, t)
         if t is float and isinstance(v, int) and not isinstance(v, bool):
@@ -120,21 +143,19 @@ def scenario_from_dict(data: dict, path: Path | None = None) -> Scenario:
         if not ok:
             _fail(where, f"key '{k}' must be of type {t.__name__}, not {type(v).__name__} ({v!r})")
     sc = Scenario(name=data["name"], path=path)
-    for k in ("description", "system", "controller", "scheme", "record_every", "position_sensor"):
+    for k in ("description", "system", "controller", "scheme", "position_sensor"):
         if k in data:
             setattr(sc, k, data[k])
-    for k in ("cycles", "stop_time", "step"):
+    for k in SETTINGS:
         if k in data:
-            x = float(data[k])
-            if not (math.isfinite(x) and x > 0):
-                _fail(where, f"key '{k}' = {data[k]!r} must be a positive finite number")
-            setattr(sc, k, x)
+            try:
+                setattr(sc, k, check_value(SETTINGS[k], data[k]))
+            except InputError as e:
+                _fail(where, str(e))
     if "cycles" in data and "stop_time" in data:
         _fail(where, "give either 'cycles' or 'stop_time', not both")
     if sc.scheme not in SCHEMES:
         _fail(where, f"key 'scheme' = {sc.scheme!r} must be {' or '.join(repr(x) for x in SCHEMES)}")
-    if sc.record_every < 1:
-        _fail(where, f"key 'record_every' = {sc.record_every} must be at least 1")
     for k in ("order", "record", "plots"):
         if k in data:
             if not all(isinstance(x, str) for x in data[k]):
@@ -154,10 +175,8 @@ def scenario_from_dict(data: dict, path: Path | None = None) -> Scenario:
             if isinstance(v, dict):
                 _fail(where, f"[parameters.{comp}] {pname}: nested tables are not parameters "
                               f"(write dotted names in quotes, e.g. \"model.K_q\" = 3.0)")
-            if not isinstance(v, (int, float, bool)):
-                _fail(where, f"[parameters.{comp}] {pname} = {v!r} must be a number or a boolean")
-            if isinstance(v, float) and not math.isfinite(v):
-                _fail(where, f"[parameters.{comp}] {pname} = {v!r} must be finite")
+            if not isinstance(v, (int, float, bool, str)):
+                _fail(where, f"[parameters.{comp}] {pname} = {v!r} must be a number, a boolean or a text")
     sc.parameters = {c: dict(v) for c, v in params.items()}
     for comp, src in data.get("replace", {}).items():
         if not isinstance(src, str):
