@@ -1,4 +1,17 @@
-"""What a co-simulation run gives back: its result, its checkpoint, and its errors."""
+"""What a co-simulation run gives back: its result, its checkpoint, and its errors; the files of
+a result folder.
+
+A result folder holds the signals three ways, each with the names and the units:
+
+* ``signals.csv``: the names on the first line (quoted, ``time`` first, the fmi-cross-check
+  convention), their units on the second (quoted, ``""`` for none), then one row per sample;
+* ``signals.mat`` (MATLAB 5, ``scipy.io.savemat``): ``time``, and each signal under a MATLAB
+  name (``hydraulic.x_v`` -> ``hydraulic_x_v``), and the cell arrays ``names`` (as the
+  simulation names them), ``variables`` (their MATLAB names) and ``units``, one entry per
+  signal in the same order, ``time`` first;
+* ``signals.npz`` (numpy), with ``metadata.json`` (the units, the run's settings, parameters
+  and figures).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SCHEMES", "Result", "write_result", "read_result", "new_result_folder", "Checkpoint", "CoSimulationError", "AlgebraicLoopError", "MasterError", "STATUS"]
+__all__ = ["SCHEMES", "Result", "write_result", "read_result", "new_result_folder", "Checkpoint", "CoSimulationError",
+           "AlgebraicLoopError", "MasterError", "STATUS", "write_csv", "read_csv", "write_mat", "read_mat",
+           "mat_name"]
 
 #: the communication schemes of the master
 SCHEMES = ("jacobi", "gauss-seidel")
@@ -81,15 +96,80 @@ def new_result_folder(out_dir, name):
     return folder
 
 
-def write_result(folder, res: Result, meta: dict) -> Path:
-    """signals.csv (quoted header, time first), signals.npz and metadata.json (the plots are
-    drawn from them by :func:`camless_fmu.analysis.plots.plot_result`)."""
-    folder = Path(folder)
+def _columns(res: Result) -> tuple[list, list, np.ndarray]:
     names = list(res.signals)
     cols = [res.time] + [res.signals[n] for n in names]
     data = np.column_stack(cols) if len(res.time) else np.zeros((0, len(cols)))
-    header = ",".join(f'"{n}"' for n in ["time"] + names)
-    np.savetxt(folder / "signals.csv", data, delimiter=",", header=header, comments="", fmt="%.17g")
+    return ["time"] + names, ["s"] + [res.units.get(n, "") for n in names], data
+
+
+def write_csv(path, res: Result) -> Path:
+    """``res`` as a CSV: the quoted names (``time`` first), the quoted units, then the samples
+    (17 significant digits, so the values read back to the bit)."""
+    names, units, data = _columns(res)
+    header = ",".join(f'"{n}"' for n in names) + "\n" + ",".join(f'"{u}"' for u in units)
+    np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.17g")
+    return Path(path)
+
+
+def read_csv(path) -> tuple[np.ndarray, dict, dict]:
+    """``(time, signals, units)`` of a CSV of :func:`write_csv` (a file with one header line,
+    without units, reads too: ``units`` is then empty)."""
+    with open(path, encoding="utf-8") as f:
+        names = [n.strip().strip('"') for n in f.readline().rstrip("\n").split(",")]
+        second = f.readline().rstrip("\n")
+    has_units = second.startswith('"')
+    units = dict(zip(names, (u.strip().strip('"') for u in second.split(",")))) if has_units else {}
+    data = np.loadtxt(path, delimiter=",", skiprows=2 if has_units else 1, ndmin=2)
+    data = data.reshape(-1, len(names))
+    return data[:, 0], {n: data[:, i] for i, n in enumerate(names) if i}, {k: v for k, v in units.items() if k != "time"}
+
+
+def mat_name(name: str) -> str:
+    """The MATLAB variable name of a signal: every character not a letter, digit or ``_``
+    becomes ``_`` (``hydraulic.x_v`` -> ``hydraulic_x_v``), 63 characters at most."""
+    out = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
+    if not out[:1].isalpha():
+        out = "s_" + out
+    return out[:63]
+
+
+def write_mat(path, res: Result) -> Path:
+    """``res`` as a MATLAB 5 file (``scipy.io.savemat``): ``time``, each signal under its
+    :func:`mat_name`, and the cell arrays ``names``, ``variables`` and ``units`` (``time``
+    first, then the signals in the same order)."""
+    from scipy.io import savemat
+
+    names, units, _ = _columns(res)
+    variables = ["time"] + [mat_name(n) for n in names[1:]]
+    if len(set(variables)) != len(variables):
+        raise ValueError(f"signals whose MATLAB names coincide: {sorted({v for v in variables if variables.count(v) > 1})}")
+    cell = lambda xs: np.array(xs, dtype=object).reshape(-1, 1)  # noqa: E731 - a column cell array
+    data = {"time": np.asarray(res.time, dtype=float).reshape(-1, 1)}
+    data.update({v: np.asarray(res.signals[n], dtype=float).reshape(-1, 1) for v, n in zip(variables[1:], names[1:])})
+    savemat(path, dict(data, names=cell(names), variables=cell(variables), units=cell(units)),
+            format="5", long_field_names=True, do_compression=True, oned_as="column")
+    return Path(path)
+
+
+def read_mat(path) -> tuple[np.ndarray, dict, dict]:
+    """``(time, signals, units)`` of a file of :func:`write_mat`, by the simulation's names."""
+    from scipy.io import loadmat
+
+    m = loadmat(path)
+    text = lambda c: [str(x[0][0]) if x[0].size else "" for x in c]  # noqa: E731 - a cell array's strings
+    names, variables, units = text(m["names"]), text(m["variables"]), text(m["units"])
+    signals = {n: m[v].ravel() for n, v in zip(names[1:], variables[1:])}
+    return m["time"].ravel(), signals, dict(zip(names[1:], units[1:]))
+
+
+def write_result(folder, res: Result, meta: dict) -> Path:
+    """``signals.csv``, ``signals.mat``, ``signals.npz`` and ``metadata.json`` (the plots are
+    drawn from them by :func:`camless_fmu.analysis.plots.plot_result`)."""
+    folder = Path(folder)
+    names = list(res.signals)
+    write_csv(folder / "signals.csv", res)
+    write_mat(folder / "signals.mat", res)
     np.savez_compressed(folder / "signals.npz", time=res.time, **{n: res.signals[n] for n in names})
     (folder / "metadata.json").write_text(json.dumps(meta, indent=2, default=str))
     incomplete = folder / "INCOMPLETE"
