@@ -20,14 +20,14 @@ def test_parse_grid():
 
 @pytest.mark.slow
 def test_tiny_sweep_on_a_local_cluster_with_a_failing_point(fmu_dir, tmp_path):
-    grid = {"lift.rpm": [7000.0, 8000.0], "controller.model.K_q": [3.2749405, -1.0]}
+    grid = {"lift.rpm": [7000.0, 8000.0], "piezo.C_z": [10e-6, 1e-6]}     # the second: coupling k^2 = 5
     rows = run_sweep(grid, tmp_path, fmu_dir=fmu_dir, workers=2, progress=False)
     assert len(rows) == 4
     good = [r for r in rows if r["status"] == "complete"]
     bad = [r for r in rows if r["status"] != "complete"]
     assert len(good) == 2 and len(bad) == 2
     assert all(r["max_position_error_rel"] < 0.01 for r in good)
-    assert all("model.K_q" in r["error"] for r in bad)          # reported with its error
+    assert all("coupling" in r["error"] for r in bad)           # reported with its error
     with open(tmp_path / "sweep.csv") as f:
         table = list(csv.DictReader(f))
     assert [float(r["lift.rpm"]) for r in table] == [7000.0, 7000.0, 8000.0, 8000.0]
@@ -35,7 +35,7 @@ def test_tiny_sweep_on_a_local_cluster_with_a_failing_point(fmu_dir, tmp_path):
     from camless_fmu.analysis.plots import plot_sweep
 
     assert plot_sweep(rows, list(grid), tmp_path) == [tmp_path / "error_vs_lift_rpm.png",
-                                                      tmp_path / "error_vs_controller_model_K_q.png"]
+                                                      tmp_path / "error_vs_piezo_C_z.png"]
     assert all(p.stat().st_size > 0 for p in tmp_path.glob("*.png"))
 
 

@@ -17,8 +17,9 @@ pytest.importorskip("dask.distributed")
 
 from camless_fmu.studies.sweep import SweepError, run_sweep  # noqa: E402
 
-#: a grid with a failing point per speed (the controller refuses K_q = -1 at its first step)
-GRID = {"lift.rpm": [7000.0, 7500.0, 8000.0], "controller.model.K_q": [3.2749405, -1.0]}
+#: a grid with a failing point per speed: each value within its declared range, the piezo FMU
+#: refuses C_z = 1e-6 F at its first step (the coupling k^2 = D_x D_y K_x / C_z reaches 5)
+GRID = {"lift.rpm": [7000.0, 7500.0, 8000.0], "piezo.C_z": [10e-6, 1e-6]}
 
 
 def _records(folder):
@@ -31,7 +32,7 @@ def test_a_stopped_sweep_resumed_computes_only_the_missing_points(fmu_dir, tmp_p
     rows = run_sweep(GRID, full, fmu_dir=fmu_dir, workers=2, progress=False)
     header, records = _records(full)
     assert header["points"] == 6 and sorted(r["i"] for r in records) == list(range(6))   # each point once
-    assert [r["status"] for r in rows].count("failed") == 3 and all("K_q" in r["error"] for r in rows[1::2])
+    assert [r["status"] for r in rows].count("failed") == 3 and all("coupling" in r["error"] for r in rows[1::2])
     assert not (full / "INCOMPLETE").exists()
 
     # the sweep as a kill leaves it: two points written, a third cut in the middle, no table

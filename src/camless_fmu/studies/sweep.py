@@ -16,6 +16,11 @@ disk as it finishes, and a stopped sweep is resumed where it stopped
 (:mod:`camless_fmu.studies.sweep_store`). Results: one table (``sweep.csv``) and ``sweep.json``;
 the plots of the error against each swept quantity are drawn from the rows by
 :func:`camless_fmu.analysis.plots.plot_sweep`.
+
+Every point's parameter names and values are checked against the FMUs' declarations before the
+cluster starts (:func:`check_points`): a misspelt name or a value outside its range refuses the
+sweep with one line. :func:`claim_out_dir` refuses a folder that holds another sweep unless it is
+resumed or replaced.
 """
 
 from __future__ import annotations
@@ -27,10 +32,11 @@ import json
 import time as _time
 from pathlib import Path
 
+from camless_fmu.studies.paths import default_fmu_dir
 from camless_fmu.studies.sweep_points import COLUMNS, run_point, run_shipped_point, worker_fmu_dir
 
 __all__ = ["run_point", "run_points", "run_sweep", "parse_grid", "fmu_bundle", "SweepError", "COLUMNS",
-           "run_shipped_point", "worker_fmu_dir", "throughput_line"]
+           "run_shipped_point", "worker_fmu_dir", "throughput_line", "check_points", "claim_out_dir", "SWEEP_FILES"]
 
 
 class SweepError(RuntimeError):
@@ -62,21 +68,30 @@ def versions() -> dict:
 def parse_grid(items) -> dict:
     """``["lift.rpm=6000,7000,8000", "controller.eta_outer=1e3:1e5:5log"]`` -> grid dict.
 
-    A value list is comma separated, or ``start:stop:Nlog`` / ``start:stop:Nlin`` for N points.
+    A value list is comma separated, or ``start:stop:Nlog`` / ``start:stop:Nlin`` for N points
+    (a value that is not a number stays text, for :func:`check_points` to name).
     """
     import numpy as np
+
+    from camless_fmu.studies.checks import InputError
 
     grid = {}
     for item in items:
         if "=" not in item or "." not in item.split("=", 1)[0]:
-            raise ValueError(f"grid entry {item!r}: expected component.parameter=v1,v2,... or a:b:Nlog")
+            raise InputError(f"grid entry {item!r}: expected component.parameter=v1,v2,... or a:b:Nlog")
         key, spec = item.split("=", 1)
         if ":" in spec:
-            a, b, n = spec.split(":")
-            kind = "log" if n.endswith("log") else "lin"
-            k = int(n.rstrip("login"))
-            vals = (np.logspace(np.log10(float(a)), np.log10(float(b)), k) if kind == "log"
-                    else np.linspace(float(a), float(b), k))
+            try:
+                a, b, n = spec.split(":")
+                kind = "log" if n.endswith("log") else "lin"
+                k = int(n.removesuffix(kind))
+                lo, hi = float(a), float(b)
+                if k < 1 or (kind == "log" and min(lo, hi) <= 0):
+                    raise ValueError
+            except ValueError:
+                raise InputError(f"grid entry {item!r}: expected a:b:Nlog or a:b:Nlin (N at least 1, a and b "
+                                 f"positive for log)") from None
+            vals = np.logspace(np.log10(lo), np.log10(hi), k) if kind == "log" else np.linspace(lo, hi, k)
             grid[key] = [float(v) for v in vals]
         else:
             grid[key] = [_num(v) for v in spec.split(",")]
@@ -87,15 +102,69 @@ def _num(v):
     v = v.strip()
     if v.lower() in ("true", "false"):
         return v.lower() == "true"
-    try:
-        return int(v)
-    except ValueError:
-        return float(v)
+    for kind in (int, float):
+        try:
+            return kind(v)
+        except ValueError:
+            pass
+    return v
 
 
-def run_sweep(grid: dict, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
+#: the files a sweep or a Monte-Carlo run writes into its folder (and the plots drawn there)
+SWEEP_FILES = ("points.jsonl", "sweep.csv", "sweep.json", "INCOMPLETE", "montecarlo.json", "montecarlo.png")
+
+
+def claim_out_dir(out_dir, resume: bool = False, force: bool = False) -> Path:
+    """The folder of a new sweep: refused (:class:`SweepError`) when it holds a sweep's files
+    already, unless the sweep is resumed (``resume``) or replaced (``force``: its files and plots
+    are removed first)."""
+    out = Path(out_dir)
+    held = [n for n in SWEEP_FILES if (out / n).exists()] + sorted(p.name for p in out.glob("error_vs_*.png"))
+    if held and not resume:
+        if not force:
+            raise SweepError(f"{out} holds a sweep already ({', '.join(held)}): resume it (--resume), replace it "
+                             f"(--force) or give another folder (--out)")
+        for name in held:
+            (out / name).unlink()
+    return out
+
+
+def check_points(points: list, fmu_dir, controller: str = "CascadeController", base: dict | None = None,
+                 settings: dict | None = None) -> dict:
+    """Check every point's names and values (and ``base``) against the declarations of the
+    default system's FMUs in ``fmu_dir``, and the run ``settings`` (``cycles``, ``step`` [s],
+    ``scheme``), before anything runs; returns the points as the FMUs take their values and
+    ``{key: Declaration}`` of the keys. Raises :class:`~camless_fmu.studies.checks.InputError`
+    (one line) for the first that is not."""
+    from camless_fmu.cosim.result import SCHEMES
+    from camless_fmu.cosim.system import default_system, fmu_ports
+    from camless_fmu.studies.checks import InputError, check_parameters, check_value, declarations, split_key
+    from camless_fmu.studies.scenario import SETTINGS
+
+    for k, v in (settings or {}).items():
+        if k in ("cycles", "step"):
+            check_value(SETTINGS[k], v)
+        elif k == "scheme" and v not in SCHEMES:
+            raise InputError(f"scheme = {v!r} is not one of {', '.join(SCHEMES)}")
+    if not points:
+        raise InputError("no points to run")
+
+    system = default_system(fmu_dir, controller=controller)
+    ports = {c.name: fmu_ports(c.source) for c in system.components}
+    check_parameters(dict(base or {}), ports)
+    checked = [check_parameters(p, ports) for p in points]
+    keys = dict.fromkeys(k for p in points for k in p)
+    decl = {}
+    for k in keys:
+        comp, name = split_key(k)
+        decl[k] = declarations(comp, ports[comp])[name]
+    return dict(points=checked, declarations=decl)
+
+
+def run_sweep(grid: dict, out_dir, fmu_dir=None, workers: int = 2, scheduler: str | None = None,
               progress: bool = True, **kw) -> list:
-    """Run the grid on Dask; write ``sweep.csv`` and ``sweep.json`` into ``out_dir``."""
+    """Run the grid on Dask; write ``sweep.csv`` and ``sweep.json`` into ``out_dir`` (the grid, its
+    units and the rows; see :func:`run_points`)."""
     keys = list(grid)
     points = [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
     rows = run_points(points, out_dir, fmu_dir, workers, scheduler, progress, **kw)
@@ -129,7 +198,7 @@ def _batch_size(n: int, workers: int) -> int:
     return max(1, min(8, n // (8 * max(workers, 1))))
 
 
-def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
+def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler: str | None = None,
                progress: bool = True, verbose: bool = False, bundle=None, resume: bool = False,
                batch: int | None = None, **kw) -> list:
     """Run a list of points (``{"component.parameter": value}`` each, e.g. plants drawn at
@@ -153,10 +222,16 @@ def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, schedule
 
     t_start = _time.perf_counter()
     if bundle is None:
-        fmu_dir = str(Path(fmu_dir).resolve())
+        fmu_dir = str(Path(default_fmu_dir() if fmu_dir is None else fmu_dir).resolve())
         ensure_fmus(fmu_dir)
         bundle = fmu_bundle(fmu_dir)
+    else:
+        fmu_dir = worker_fmu_dir(*bundle)
     blobs, digest = bundle
+    # names and values checked on the FMUs themselves before the cluster starts
+    checked = check_points(points, fmu_dir, kw.get("controller", "CascadeController"), kw.get("base"), kw)
+    points = checked["points"]
+    units = {k: d.unit for k, d in checked["declarations"].items()}
     store = SweepStore(out_dir, points, settings=kw, fmu_bundle=digest)
     try:
         done = store.open(resume)
@@ -237,7 +312,7 @@ def run_points(points: list, out_dir, fmu_dir="fmus", workers: int = 2, schedule
                                  float(kw.get("cycles", 1.0)))
         run_points.last_throughput = throughput
         if t0 is not None:      # refused before any point ran (the workers' check): no table
-            store.finish(rows, dict(wall_time=wall, workers=n_workers, throughput=throughput))
+            store.finish(rows, dict(wall_time=wall, workers=n_workers, throughput=throughput, units=units))
     return rows
 
 
