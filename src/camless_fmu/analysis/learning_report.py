@@ -360,7 +360,7 @@ def _plot(d: dict, out: Path):
     ax[0].set_ylabel("max error [% of the lift]")
     ax[1].set_title("Monte-Carlo, p95")
     ax[2].set_title("soak: RMS of the learned correction")
-    ax[2].set_ylabel("[um]")
+    ax[2].set_ylabel("[µm]")
     for a in ax:
         a.set_xlabel("cycle")
         a.grid(alpha=0.3)

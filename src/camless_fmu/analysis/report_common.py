@@ -51,7 +51,7 @@ def fig_event(res, title, path):
     ax[1].plot(t, s["hydraulic.v_v"], "--", label="obtained")
     ax[1].set_ylabel("valve velocity [m/s]")
     ax[2].plot(t, (s["lift.x_v_ref"] - s["hydraulic.x_v"]) * 1e6)
-    ax[2].set_ylabel("position error [um]")
+    ax[2].set_ylabel("position error [µm]")
     ax[2].set_xlabel("time [ms]")
     for a in ax:
         a.grid(alpha=0.3)

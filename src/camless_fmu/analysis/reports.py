@@ -138,7 +138,7 @@ def report_loops(out: Path, fmu_dir=None) -> str:
         down = np.interp(75, V[500:900][::-1], xs[500:900][::-1])
         widths[label] = (down - up) * 1e6
     ax.set_xlabel("V_in [V]")
-    ax.set_ylabel("free stroke dx_p [um]")
+    ax.set_ylabel("free stroke dx_p [µm]")
     ax.set_title("Hysteresis loops (major loop and an inner loop), quasi-static")
     ax.grid(alpha=0.3)
     ax.legend()

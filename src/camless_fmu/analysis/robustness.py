@@ -26,6 +26,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from camless_fmu.studies.metrics import cycle_metrics, metrics  # noqa: E402
 from camless_fmu.studies.runner import run_scenario  # noqa: E402
@@ -34,7 +35,7 @@ from camless_fmu.physics.params import (HydraulicParams, PiezoElectricalParams, 
                                         ServoValveParams)
 
 __all__ = ["PARAMETERS", "ACCEPTANCE", "report_robustness", "nominal_value", "draw_plants", "plant_statistics",
-           "run_monte_carlo"]
+           "run_monte_carlo", "plants_figure"]
 
 #: (parameter, what moves it in an engine, lowest and highest factor on the nominal value that
 #: an engine gives it: the Monte-Carlo draws every factor uniformly from that range). The sweep
@@ -194,7 +195,9 @@ PLANT_HEADER = ["scheme", "plants", "error p50 [%]", "p95 [%]", "max [%]", "land
                 "max", "failed", "not landed", "drive at a limit > 0.1 ms", "error p95 of the others [%]"]
 
 
-def _plot_plants(data: dict, n: int, path: Path) -> Path:
+def plants_figure(data: dict, n: int):
+    """Histograms of the error and the landing over ``n`` plants (``data``: scheme ->
+    :func:`plant_statistics`), the counts of plants on whole-number ticks."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     for scheme, st in data.items():
         e = np.array([x for x in st["errors"] if x is not None])
@@ -205,10 +208,16 @@ def _plot_plants(data: dict, n: int, path: Path) -> Path:
     axes[1].set_xlabel("seating velocity [m/s] (beyond 1: at 1)")
     for ax in axes:
         ax.set_ylabel("plants")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))     # a count of plants is whole
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     fig.suptitle(f"{n} plants, every parameter drawn from its range at once; controller at its defaults")
     fig.tight_layout()
+    return fig
+
+
+def _plot_plants(data: dict, n: int, path: Path) -> Path:
+    fig = plants_figure(data, n)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
@@ -228,24 +237,29 @@ def _monte_carlo(fmu_dir, out: Path, n: int, workers: int) -> tuple[str, dict]:
     return _table(PLANT_HEADER, rows), data
 
 
-def run_monte_carlo(n: int, out, fmu_dir="fmus", workers: int = 2, scheduler: str | None = None,
+def run_monte_carlo(n: int, out, fmu_dir=None, workers: int = 2, scheduler: str | None = None,
                     scheme: str = "gauss-seidel", seed: int = 2026, resume: bool = False,
                     progress: bool = True, **kw) -> dict:
     """``n`` plants of :func:`draw_plants` (the robustness report's distribution) in one scheme on
     Dask (``camless-fmu montecarlo``): the table and ``points.jsonl`` of the sweep in ``out``
     (``resume``: go on with a stopped run), ``montecarlo.json`` (:func:`plant_statistics`, the
-    throughput) and ``montecarlo.png``; returns the statistics and the throughput."""
+    throughput) and ``montecarlo.png``; returns the statistics, the throughput and the rows of
+    the plants that failed (``failed_rows``, each with its index ``plant``). When every plant failed there are no statistics
+    (and no plot): the summary holds the failures only."""
     from camless_fmu.studies.sweep import run_points
 
     out = Path(out)
     plants = draw_plants(n, seed=seed)
     rows = run_points(plants, out, fmu_dir, workers=workers, scheduler=scheduler, progress=progress,
                       resume=resume, scheme=scheme, **kw)
-    stats = plant_statistics(plants, rows)
-    summary = dict(plants=n, seed=seed, scheme=scheme, throughput=run_points.last_throughput,
-                   table=_table(PLANT_HEADER, [_plant_row(scheme, stats)]), **stats)
+    failed_rows = [dict(r, plant=i) for i, r in enumerate(rows) if r.get("status") != "complete"]
+    summary = dict(plants=n, seed=seed, scheme=scheme, throughput=run_points.last_throughput, failed=len(failed_rows),
+                   failed_rows=failed_rows)
+    if len(failed_rows) < n:
+        stats = plant_statistics(plants, rows)
+        summary.update(table=_table(PLANT_HEADER, [_plant_row(scheme, stats)]), **stats)
+        _plot_plants({scheme: stats}, n, out / "montecarlo.png")
     (out / "montecarlo.json").write_text(json.dumps(summary, indent=2, default=str))
-    _plot_plants({scheme: stats}, n, out / "montecarlo.png")
     return summary
 
 
@@ -290,7 +304,7 @@ def _plot_sweep(data: dict, out: Path):
     axes[0, 0].set_ylabel("max position error [% of the lift]")
     axes[1, 0].set_ylabel("seating velocity [m/s]")
     axes[0, 1].legend(fontsize=6, ncol=2)
-    fig.suptitle("One plant parameter at a time, controller at its defaults (8000 rpm, 20 us)")
+    fig.suptitle("One plant parameter at a time, controller at its defaults (8000 rpm, 20 µs)")
     fig.tight_layout()
     fig.savefig(out / "robustness_sweep.png", dpi=100)
     plt.close(fig)
