@@ -16,7 +16,9 @@ from camless_fmu.fmi.registry import SPECS
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "camless_fmu"
 #: each layer may import the layers listed before it (and itself)
-LAYERS = ["physics", "fmi", "cosim", "studies", "analysis", "cli"]
+LAYERS = ["physics", "fmi", "cosim", "studies", "analysis", "api", "cli"]
+#: the layers that are one module at the top of the package
+MODULES = ("cli",)
 #: the only layer that draws (imports matplotlib)
 PLOTS = "analysis"
 
@@ -43,7 +45,7 @@ def test_no_import_from_a_lower_layer_to_a_higher_one():
     bad = []
     for f in PKG.rglob("*.py"):
         rel = f.relative_to(PKG)
-        own = rel.parts[0].removesuffix(".py") if len(rel.parts) > 1 or rel.stem == "cli" else None
+        own = rel.parts[0].removesuffix(".py") if len(rel.parts) > 1 or rel.stem in MODULES else None
         if own not in LAYERS:
             continue
         for mod, line in _imports(f):
@@ -56,7 +58,7 @@ def test_no_import_from_a_lower_layer_to_a_higher_one():
 def test_every_package_is_a_layer():
     """A new package joins the order above, or the import walk would not see it."""
     packages = sorted(d.name for d in PKG.iterdir() if (d / "__init__.py").exists())
-    assert packages == sorted(LAYERS[:-1]), packages
+    assert packages == sorted(set(LAYERS) - set(MODULES)), packages
 
 
 def test_only_the_analysis_layer_draws():

@@ -1,5 +1,11 @@
 """camless-fmu: FMI co-simulation components of a piezo-hydraulic camless valve actuator.
 
+The Python API (:mod:`camless_fmu.api`, docs/api.md) is importable from here:
+``camless_fmu.simulate_scenario``, ``load_result``, ``build_fmus``, ``run_sweep``,
+``run_monte_carlo``, ``validate_scenario``, ``list_scenarios``, ``list_parameters``, and the
+classes ``SimulationResult``, ``SweepResult``, ``Declaration`` and ``InputError``. They are
+loaded when first used: an FMU carries this package's ``physics`` and ``fmi`` layers only.
+
 Layers, each importing only the ones below it:
 
 * :mod:`camless_fmu.physics`: parameter records, the FMI-free cores (piezo, servo, hydraulic,
@@ -12,7 +18,7 @@ Layers, each importing only the ones below it:
 * :mod:`camless_fmu.studies`: what is run on the engine: scenarios, the runner, metrics, other
   hosts, the monolithic reference, sweeps, the container FMU;
 * :mod:`camless_fmu.analysis`: reports, plots (the only layer that draws), generated documentation;
-* :mod:`camless_fmu.cli` on top.
+* :mod:`camless_fmu.api`, the Python API, and :mod:`camless_fmu.cli`, the command line, on top.
 
 The step path of ``physics`` and ``fmi`` runs compiled where the install could build it
 (:mod:`camless_fmu._compiled`: the same ``.py`` files through Cython, the same results), and
@@ -42,3 +48,22 @@ elif (_why := _compiled.unloadable()) is not None:
     warnings.warn(f"camless_fmu: a compiled module cannot be loaded ({_why}); the Python modules are used",
                   RuntimeWarning, stacklevel=2)
     _compiled.install_pure_finder()
+
+
+#: the public names, loaded from :mod:`camless_fmu.api` when first used (by name, through
+#: importlib, so that the FMU build, which follows import statements, does not pack the API)
+_API = ("simulate_scenario", "validate_scenario", "load_result", "SimulationResult", "build_fmus", "run_sweep",
+        "run_monte_carlo", "SweepResult", "list_scenarios", "list_parameters", "InputError", "Declaration")
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name):
+    if name in _API:
+        import importlib
+
+        return getattr(importlib.import_module("camless_fmu.api"), name)
+    raise AttributeError(f"module 'camless_fmu' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API))
