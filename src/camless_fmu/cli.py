@@ -1,117 +1,108 @@
-"""Command line: ``camless-fmu <command>``; each command is a thin layer over a library function."""
+"""Command line: ``camless-fmu <command>``; each command is a thin layer over a library function.
+
+Every value a command takes is checked before anything runs (:mod:`camless_fmu.studies.checks`);
+a refusal is one line on stderr and exit status 1.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 from pathlib import Path
 
+from camless_fmu import __version__
 from camless_fmu.analysis import REPORT_NAMES
 from camless_fmu.cosim.result import SCHEMES
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser"]
 
 DEFAULT_SCENARIO = "exhaust-8000rpm"
 
 
-def _value(text: str):
-    low = text.lower()
-    if low in ("true", "false"):
-        return low == "true"
-    try:
-        return int(text)
-    except ValueError:
-        return float(text)
+def _fmus(a) -> Path:
+    """The FMU folder a command uses: ``--fmus``, or the package's own (and where it is)."""
+    from camless_fmu.studies.paths import default_fmu_dir
+
+    return Path(a.fmus) if getattr(a, "fmus", None) else default_fmu_dir()
+
+
+def _ensure(fmu_dir: Path, names=None) -> Path:
+    """Build the FMUs missing or stale in ``fmu_dir`` and say so."""
+    from camless_fmu.fmi.build import ensure_fmus
+
+    if built := ensure_fmus(fmu_dir, names):
+        print(f"fmus       built {len(built)} FMUs into {fmu_dir}")
+    return fmu_dir
+
+
+def _overrides(items) -> dict:
+    """``--set COMPONENT.PARAM=VALUE`` items as ``{key: text}`` (the text is checked against the
+    parameter's declaration, :func:`camless_fmu.studies.runner.prepare_run`)."""
+    from camless_fmu.studies.checks import InputError
+
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set {item!r}: expected COMPONENT.PARAMETER=VALUE")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
 
 
 def cmd_build(a):
-    if a.fmi == 3:
-        from camless_fmu.fmi.build import build_fmus
+    from camless_fmu.api import build_fmus
 
-        for path in build_fmus(a.dest or "fmus/fmi3", fmi=3):
-            print(path)
-        return 0
-    from camless_fmu.fmi.build import ensure_fmus
-
-    dest = a.dest or "fmus"
-    built = ensure_fmus(dest, rebuild=True)
-    for n in built:
-        print(Path(dest) / f"{n}.fmu")
+    paths = build_fmus(a.dest, fmi=a.fmi, rebuild=True)
+    print("\n".join(map(str, paths)) + f"\n{len(paths)} FMUs built into {paths[0].parent}")
     return 0
 
 
 def cmd_build_container(a):
     from camless_fmu.studies.container import build_container
-    from camless_fmu.fmi.build import ensure_fmus
     from camless_fmu.cosim.system import default_system
 
-    ensure_fmus(a.fmus)
-    out = build_container(default_system(a.fmus, controller=a.controller), a.output)
+    fmus = _ensure(_fmus(a))
+    out = build_container(default_system(fmus, controller=a.controller), a.output or fmus / "CamlessActuator.fmu")
     print(out)
     return 0
 
 
+def _settings(a) -> dict:
+    return dict(scheme=a.scheme, step_size=a.step, cycles=a.cycles)
+
+
 def cmd_run(a):
-    from camless_fmu.studies.runner import run_scenario
-    from camless_fmu.studies.scenario import find_scenario, load_scenario
+    from camless_fmu.api import simulate_scenario
 
-    sc = load_scenario(find_scenario(a.scenario))
-    if a.scheme:
-        sc.scheme = a.scheme
-    if a.step:
-        sc.step = a.step
-    if a.cycles:
-        sc.cycles, sc.stop_time = a.cycles, None
-    overrides = {}
-    for item in a.set or []:
-        if "=" not in item or "." not in item.split("=", 1)[0]:
-            raise ValueError(f"--set {item!r}: expected component.parameter=value")
-        k, v = item.split("=", 1)
-        overrides[k] = _value(v)
-    from camless_fmu.analysis.plots import plot_result
-    from camless_fmu.cosim.master import CoSimulationError
+    r = simulate_scenario(a.scenario, _overrides(a.set), output_dir=a.out, fmu_dir=a.fmus,
+                          progress=not a.no_progress, engine=a.engine, **_settings(a))
+    print(r.summary())
+    return 0 if r.status == "complete" else 130
 
-    try:
-        out = run_scenario(sc, out_dir=a.out, fmu_dir=a.fmus, progress=not a.no_progress, overrides=overrides,
-                           engine=a.engine)
-    except CoSimulationError as e:
-        if getattr(e, "folder", None) is not None and e.result is not None and len(e.result.time) > 1:
-            plot_result(e.folder, e.result, sc.plots, title=sc.name)
-        raise
-    if len(out.result.time) > 1:
-        plot_result(out.folder, out.result, sc.plots, title=sc.name)
-    m = out.metrics
-    scheme = sc.scheme if a.engine == "master" else a.engine
-    print(f"scenario   {sc.name} ({out.result.status}, {out.result.steps_done} steps of {sc.step * 1e6:g} us, "
-          f"{scheme}, {out.result.wall_time:.2f} s wall)")
-    if "max_position_error" in m:
-        landing = (f"seating velocity {m['seating_velocity']:.3f} m/s" if m.get("landed", True)
-                   else f"not landed (residual lift {m['residual_lift'] * 1e6:.1f} um)")
-        print(f"position   max error {m['max_position_error'] * 1e6:.1f} um = "
-              f"{100 * m['max_position_error_rel']:.2f} % of the lift "
-              f"({100 * m['max_position_error_in_flight_rel']:.2f} % while the reference is above 2 % of it); "
-              f"{landing}")
-    if "V_in_max" in m:
-        print(f"drive      V_in {m['V_in_min']:.1f} .. {m['V_in_max']:.1f} V; force at the piezo up to "
-              f"{m.get('F_load_peak', float('nan')):.1f} N with {m.get('F_gas_peak', float('nan')):.0f} N gas force")
-    print(f"results    {out.folder}")
-    if (out.folder / "overview.png").exists():
-        print(f"plot       {out.folder / 'overview.png'}")
-    return 0 if out.result.status == "complete" else 130
+
+def _validate_scenario(path, a) -> str:
+    from camless_fmu.api import validate_scenario
+
+    v = validate_scenario(path, _overrides(a.set), fmu_dir=a.fmus, **_settings(a))
+    return (f"valid scenario {v['name']}: {v['steps']} steps of {v['step_size']:g} s, {v['scheme']}, "
+            f"{len(v['components'])} components")
 
 
 def cmd_validate(a):
     from fmpy.validation import validate_fmu
 
-    from camless_fmu.studies.scenario import load_scenario
     from camless_fmu.cosim.system import read_ssp, validate_system
-    from camless_fmu.studies.runner import system_for
+    from camless_fmu.studies.scenario import ScenarioError, find_scenario
 
     bad = 0
     for p in a.paths:
         path = Path(p)
         try:
+            if path.suffix not in (".fmu", ".ssp", ".toml") and not path.exists():
+                with contextlib.suppress(ScenarioError):
+                    path = find_scenario(p)              # a scenario by its name
             if path.suffix == ".fmu":
                 problems = validate_fmu(str(path))
                 if problems:
@@ -125,10 +116,9 @@ def cmd_validate(a):
                 validate_system(read_ssp(path))
                 print(f"{path}: valid system")
             elif path.suffix == ".toml":
-                validate_system(system_for(load_scenario(path), a.fmus))
-                print(f"{path}: valid scenario")
+                print(f"{path}: {_validate_scenario(path, a)}")
             else:
-                raise ValueError(f"{path}: expected an .fmu, .ssp or .toml file")
+                raise ValueError("expected an .fmu, .ssp or .toml file, or a scenario's name")
         except Exception as e:  # noqa: BLE001 - one line per bad file, then a non-zero exit
             bad += 1
             print(f"{path}: {e}")
@@ -147,6 +137,7 @@ def cmd_list(a):
                 print(f"{p.stem:28s} INVALID: {e}")
         return 0
     from camless_fmu.cosim.system import fmu_ports
+    from camless_fmu.studies.checks import declarations
 
     if not a.fmu:
         raise ValueError("list ports needs an FMU path or model name")
@@ -156,17 +147,15 @@ def cmd_list(a):
 
         if a.fmu not in SPECS:
             raise ValueError(f"{a.fmu!r} is neither an FMU file nor a model name ({', '.join(SPECS)})")
-        from camless_fmu.fmi.build import ensure_fmus
-
-        ensure_fmus(a.fmus, [a.fmu])
-        path = Path(a.fmus) / f"{a.fmu}.fmu"
+        path = _ensure(_fmus(a), [a.fmu]) / f"{a.fmu}.fmu"
     ports = fmu_ports(path)
     md = ports["md"]
+    ranges = declarations("", ports)
     print(f"{md.modelName}: {md.description}")
     for v in md.modelVariables:
         if v.causality in ("input", "output", "parameter"):
-            unit = v.unit or ""
-            print(f"  {v.causality:9s} {v.name:24s} [{unit}] {v.description or ''}")
+            unit = ranges[v.name].range_text() if v.name in ranges else f"[{v.unit or ''}]"
+            print(f"  {v.causality:9s} {v.name:24s} {unit:24s} {v.description or ''}")
     return 0
 
 
@@ -183,13 +172,11 @@ def cmd_plot(a):
 
 
 def cmd_export_ssp(a):
-    from camless_fmu.studies.runner import system_for
-    from camless_fmu.studies.scenario import find_scenario, load_scenario
     from camless_fmu.cosim.system import write_ssp
+    from camless_fmu.studies.runner import prepare_run
 
-    sc = load_scenario(find_scenario(a.scenario))
-    system = system_for(sc, a.fmus)
-    out = write_ssp(system, a.output or f"{sc.name}.ssp")
+    run = prepare_run(a.scenario, _overrides(a.set), _fmus(a))
+    out = write_ssp(run.system, a.output or f"{run.scenario.name}.ssp", run.ports)
     print(out)
     return 0
 
@@ -200,59 +187,81 @@ def _interrupted(out) -> int:
     return 130
 
 
+def _points_status(n: int, failed: list, what: str, allow: bool) -> int:
+    """Exit status of a sweep or a Monte-Carlo run of ``n`` points with the rows ``failed``:
+    1 when every point failed, or some did without ``--allow-failures``; each failure listed."""
+    for line in failed[:20]:
+        print(f"  failed: {line}", file=sys.stderr)
+    if len(failed) > 20:
+        print(f"  ... and {len(failed) - 20} more (the table lists them all)", file=sys.stderr)
+    if failed and len(failed) == n:
+        print(f"error: every one of the {n} {what} failed", file=sys.stderr)
+        return 1
+    if failed and not allow:
+        print(f"error: {len(failed)} of {n} {what} failed (--allow-failures: exit 0 when some fail)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 def cmd_sweep(a):
     from camless_fmu.analysis.plots import plot_sweep
-    from camless_fmu.studies.sweep import parse_grid, run_sweep, throughput_line
+    from camless_fmu.studies.checks import check_value
+    from camless_fmu.studies.scenario import SETTINGS
+    from camless_fmu.studies.sweep import claim_out_dir, parse_grid, run_sweep, throughput_line
 
-    grid = parse_grid(a.grid)
+    grid, cycles = parse_grid(a.grid), check_value(SETTINGS["cycles"], a.cycles)
+    out = claim_out_dir(a.out, resume=a.resume, force=a.force)
     try:
-        rows = run_sweep(grid, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
+        rows = run_sweep(grid, out, fmu_dir=_fmus(a), workers=a.workers, scheduler=a.scheduler,
                          progress=not a.no_progress, verbose=a.verbose, resume=a.resume, batch=a.batch,
-                         cycles=a.cycles, scheme=a.scheme, controller=a.controller)
+                         cycles=cycles, scheme=a.scheme, controller=a.controller)
     except KeyboardInterrupt:
-        return _interrupted(a.out)
-    plot_sweep(rows, list(grid), a.out)
+        return _interrupted(out)
+    plots = plot_sweep(rows, list(grid), out)
     failed = [r for r in rows if r.get("status") != "complete"]
-    tp = getattr(run_sweep, "last_throughput", None) or {}
-    print(f"{len(rows)} points, {len(failed)} failed; table {Path(a.out) / 'sweep.csv'}")
-    line = throughput_line(tp)
-    if line:
+    print(f"{len(rows)} points, {len(failed)} failed; table {out / 'sweep.csv'}; plots "
+          f"{', '.join(str(p) for p in plots)}")
+    if line := throughput_line(getattr(run_sweep, "last_throughput", None) or {}):
         print(line)
-    for r in failed:
-        print(f"  failed: {', '.join(f'{k}={r[k]}' for k in grid)}: {r.get('error')}")
-    return 0
+    return _points_status(len(rows), [f"{', '.join(f'{k}={r[k]}' for k in grid)}: {r.get('error')}" for r in failed],
+                          "points", a.allow_failures)
 
 
 def cmd_montecarlo(a):
     from camless_fmu.analysis.robustness import run_monte_carlo
-    from camless_fmu.studies.sweep import throughput_line
+    from camless_fmu.studies.checks import InputError
+    from camless_fmu.studies.sweep import claim_out_dir, throughput_line
 
+    if a.plants < 1:
+        raise InputError(f"--plants {a.plants}: at least one plant")
+    out = claim_out_dir(a.out, resume=a.resume, force=a.force)
     try:
-        summary = run_monte_carlo(a.plants, a.out, fmu_dir=a.fmus, workers=a.workers, scheduler=a.scheduler,
+        summary = run_monte_carlo(a.plants, out, fmu_dir=_fmus(a), workers=a.workers, scheduler=a.scheduler,
                                   scheme=a.scheme, seed=a.seed, resume=a.resume, progress=not a.no_progress,
                                   verbose=a.verbose, batch=a.batch)
     except KeyboardInterrupt:
-        return _interrupted(a.out)
-    print(summary["table"], end="")
-    print(f"table {Path(a.out) / 'sweep.csv'}, statistics {Path(a.out) / 'montecarlo.json'}, "
-          f"plot {Path(a.out) / 'montecarlo.png'}")
-    line = throughput_line(summary["throughput"])
-    if line:
+        return _interrupted(out)
+    print(summary.get("table", ""), end="")
+    plot = f", plot {out / 'montecarlo.png'}" if (out / "montecarlo.png").exists() else ""
+    print(f"table {out / 'sweep.csv'}, statistics {out / 'montecarlo.json'}{plot}")
+    if line := throughput_line(summary["throughput"]):
         print(line)
-    return 0
+    failed = [f"plant {r['plant']}: {r.get('error')}" for r in summary["failed_rows"]]
+    return _points_status(a.plants, failed, "plants", a.allow_failures)
 
 
 def cmd_report(a):
     from camless_fmu.analysis.reports import run_report
 
-    run_report(a.name, out=a.out, fmu_dir=a.fmus)
+    run_report(a.name, out=a.out, fmu_dir=_fmus(a))
     return 0
 
 
 def cmd_kit(a):
     from camless_fmu.analysis.kits import build_kits
 
-    for folder in build_kits(a.dest, a.fmus, a.names or None):
+    for folder in build_kits(a.dest, _fmus(a), a.names or None):
         print(folder)
     return 0
 
@@ -277,55 +286,69 @@ def cmd_check_import(a):
     return 1 if failed else 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """A usage error is one line and exit status 1, as every other refusal."""
+
+    def error(self, message):
+        self.exit(1, f"{self.prog}: error: {message} (--help: the usage)\n")
+
+
+_FMUS_HELP = "folder of the FMUs, built when missing or stale (default: the package's own, camless-fmu build says where)"
+
+
 def build_parser():
-    p = argparse.ArgumentParser(prog="camless-fmu", description="FMI co-simulation of a piezo-hydraulic camless valve actuator")
+    p = _Parser(prog="camless-fmu", description="FMI co-simulation of a piezo-hydraulic camless valve actuator")
+    p.add_argument("--version", action="version", version=f"camless-fmu {__version__}",
+                   help="print the build's name (camless_fmu.__version__: the release and a hash of the sources)")
     p.add_argument("-v", "--verbose", action="store_true", help="log FMU messages and master decisions")
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build the FMUs (every component FMU of the project)")
-    b.add_argument("--dest", help="folder (default: fmus, or fmus/fmi3 with --fmi 3)")
+    b.add_argument("--dest", help="folder (default: the package's own, printed; with --fmi 3 its fmi3/)")
     b.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="FMI version (3: pythonfmu3)")
     b.set_defaults(func=cmd_build)
     bc = sub.add_parser("build-container", help="the whole actuator as one FMU (fmpy's container FMU)")
-    bc.add_argument("-o", "--output", default="fmus/CamlessActuator.fmu")
-    bc.add_argument("--fmus", default="fmus")
+    bc.add_argument("-o", "--output", help="the FMU to write (default: CamlessActuator.fmu beside the FMUs)")
+    bc.add_argument("--fmus", help=_FMUS_HELP)
     bc.add_argument("--controller", default="CascadeController")
     bc.set_defaults(func=cmd_build_container)
     r = sub.add_parser("run", help="run a scenario (default: exhaust valve at 8000 rpm)")
     r.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help="scenario name or .toml path")
     r.add_argument("--out", default="results", help="folder for the result folders")
-    r.add_argument("--fmus", default="fmus", help="folder of the FMUs (built when missing or stale)")
-    r.add_argument("--scheme", choices=SCHEMES)
-    r.add_argument("--step", type=float, help="communication step [s]")
-    r.add_argument("--cycles", type=float, help="engine cycles to simulate")
-    r.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
-    r.add_argument("--no-progress", action="store_true")
     r.add_argument("--engine", choices=["master", "libcosim", "fmu-container", "ssp", "ecos"], default="master",
                    help="co-simulation engine: this project's master, OSP libcosim (libcosimpy), Renault's "
                         "FMU Container (fmu-manipulation-toolbox, parallel mode), fmpy.ssp.simulate_ssp, or "
                         "Vico/ecos (ecospy)")
+    r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=cmd_run)
-    v = sub.add_parser("validate", help="validate FMUs (fmpy), systems (.ssp) and scenarios (.toml)")
+    v = sub.add_parser("validate", help="validate FMUs (fmpy), systems (.ssp) and scenarios (.toml or a name: "
+                                        "what run would refuse, with the same --set, --step, --cycles)")
     v.add_argument("paths", nargs="+")
-    v.add_argument("--fmus", default="fmus")
     v.set_defaults(func=cmd_validate)
-    ls = sub.add_parser("list", help="list scenarios, or the ports of an FMU")
+    e = sub.add_parser("export-ssp", help="write the system of a scenario as an .ssp")
+    e.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
+    e.add_argument("-o", "--output")
+    e.set_defaults(func=cmd_export_ssp)
+    for q in (r, v, e):
+        q.add_argument("--fmus", help=_FMUS_HELP)
+        q.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
+                       help="set a parameter (checked against its declared range), e.g. lift.rpm=7000")
+    for q in (r, v):
+        q.add_argument("--scheme", help=f"co-simulation scheme: {' or '.join(SCHEMES)}")
+        q.add_argument("--step", help="communication step [s]")
+        q.add_argument("--cycles", help="engine cycles to simulate")
+    ls = sub.add_parser("list", help="list scenarios, or the ports and parameters of an FMU")
     ls.add_argument("what", choices=["scenarios", "ports"])
     ls.add_argument("fmu", nargs="?", help="an .fmu file, or a model name (built into --fmus if needed)")
-    ls.add_argument("--fmus", default="fmus", help="FMU folder for a model name (default fmus)")
+    ls.add_argument("--fmus", help=_FMUS_HELP)
     ls.set_defaults(func=cmd_list)
     pl = sub.add_parser("plot", help="(re)draw the plots of a result folder")
     pl.add_argument("result")
     pl.set_defaults(func=cmd_plot)
-    e = sub.add_parser("export-ssp", help="write the system of a scenario as an .ssp")
-    e.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO)
-    e.add_argument("-o", "--output")
-    e.add_argument("--fmus", default="fmus")
-    e.set_defaults(func=cmd_export_ssp)
     sw = sub.add_parser("sweep", help="run a parameter grid on Dask (worker processes)")
     sw.add_argument("grid", nargs="+", metavar="COMPONENT.PARAM=V1,V2,...|A:B:Nlog",
-                    help="e.g. lift.rpm=6000,7000,8000 controller.eta_outer=1e3:1e5:5log")
+                    help="e.g. lift.rpm=6000,7000,8000 hydraulic.p_S=1.6e7:2.2e7:4lin")
     sw.add_argument("--out", default="results/sweep")
-    sw.add_argument("--cycles", type=float, default=1.0)
+    sw.add_argument("--cycles", default="1", help="engine cycles per point")
     sw.add_argument("--controller", default="CascadeController")
     mc = sub.add_parser("montecarlo", help="plants drawn at random from the robustness report's ranges, on Dask")
     mc.add_argument("--plants", type=int, default=10000)
@@ -333,23 +356,26 @@ def build_parser():
     mc.add_argument("--out", default="results/montecarlo")
     for q, func in ((sw, cmd_sweep), (mc, cmd_montecarlo)):
         q.add_argument("--scheme", choices=SCHEMES, default="gauss-seidel")
-        q.add_argument("--fmus", default="fmus")
+        q.add_argument("--fmus", help=_FMUS_HELP)
         q.add_argument("--workers", type=int, default=2)
         q.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a local cluster)")
         q.add_argument("--no-progress", action="store_true")
         q.add_argument("--resume", action="store_true",
                        help="go on with a stopped run in --out: only the points it did not finish are computed")
+        q.add_argument("--force", action="store_true", help="replace the run in --out (refused without)")
+        q.add_argument("--allow-failures", action="store_true",
+                       help="exit 0 when some points fail (not all); without it any failure exits 1")
         q.add_argument("--batch", type=int, help="points per task (default: from the points and workers)")
         q.set_defaults(func=func)
     rp = sub.add_parser("report", help="measure the paper's figures and claims (writes docs/results/)")
     rp.add_argument("name", choices=[*REPORT_NAMES, "all"])
     rp.add_argument("--out", default="docs/results")
-    rp.add_argument("--fmus", default="fmus")
+    rp.add_argument("--fmus", help=_FMUS_HELP)
     rp.set_defaults(func=cmd_report)
     kt = sub.add_parser("kit", help="import test kits per FMU in the FMI cross-check layout")
     kt.add_argument("names", nargs="*", help="FMUs (default: all)")
     kt.add_argument("--dest", default="kits")
-    kt.add_argument("--fmus", default="fmus")
+    kt.add_argument("--fmus", help=_FMUS_HELP)
     kt.set_defaults(func=cmd_kit)
     ci = sub.add_parser("check-import", help="compare a result exported from any tool with a kit's reference")
     ci.add_argument("model")
