@@ -121,7 +121,7 @@ def cmd_validate(a):
                 raise ValueError("expected an .fmu, .ssp or .toml file, or a scenario's name")
         except Exception as e:  # noqa: BLE001 - one line per bad file, then a non-zero exit
             bad += 1
-            print(f"{path}: {e}")
+            print(str(e) if str(e).startswith(str(path)) else f"{path}: {e}")
     return 1 if bad else 0
 
 
@@ -190,16 +190,11 @@ def _interrupted(out) -> int:
 def _points_status(n: int, failed: list, what: str, allow: bool) -> int:
     """Exit status of a sweep or a Monte-Carlo run of ``n`` points with the rows ``failed``:
     1 when every point failed, or some did without ``--allow-failures``; each failure listed."""
-    for line in failed[:20]:
-        print(f"  failed: {line}", file=sys.stderr)
-    if len(failed) > 20:
-        print(f"  ... and {len(failed) - 20} more (the table lists them all)", file=sys.stderr)
-    if failed and len(failed) == n:
-        print(f"error: every one of the {n} {what} failed", file=sys.stderr)
-        return 1
-    if failed and not allow:
-        print(f"error: {len(failed)} of {n} {what} failed (--allow-failures: exit 0 when some fail)",
-              file=sys.stderr)
+    more = [f"  ... and {len(failed) - 20} more (the table lists them all)"] if len(failed) > 20 else []
+    print("\n".join([f"  failed: {line}" for line in failed[:20]] + more), file=sys.stderr, end="\n" if failed else "")
+    if failed and (len(failed) == n or not allow):
+        print(f"error: {'every one' if len(failed) == n else len(failed)} of the {n} {what} failed"
+              + ("" if len(failed) == n else " (--allow-failures: exit 0 when some fail)"), file=sys.stderr)
         return 1
     return 0
 
@@ -215,7 +210,7 @@ def cmd_sweep(a):
     try:
         rows = run_sweep(grid, out, fmu_dir=_fmus(a), workers=a.workers, scheduler=a.scheduler,
                          progress=not a.no_progress, verbose=a.verbose, resume=a.resume, batch=a.batch,
-                         cycles=cycles, scheme=a.scheme, controller=a.controller)
+                         cycles=cycles, scheme=a.scheme, controller=a.controller, replace=a.force)
     except KeyboardInterrupt:
         return _interrupted(out)
     plots = plot_sweep(rows, list(grid), out)
@@ -239,7 +234,7 @@ def cmd_montecarlo(a):
     try:
         summary = run_monte_carlo(a.plants, out, fmu_dir=_fmus(a), workers=a.workers, scheduler=a.scheduler,
                                   scheme=a.scheme, seed=a.seed, resume=a.resume, progress=not a.no_progress,
-                                  verbose=a.verbose, batch=a.batch)
+                                  verbose=a.verbose, batch=a.batch, replace=a.force)
     except KeyboardInterrupt:
         return _interrupted(out)
     print(summary.get("table", ""), end="")
@@ -389,7 +384,10 @@ def build_parser():
 
 def main(argv=None) -> int:
     """Entry point of ``camless-fmu``; returns the exit code (see :func:`console`)."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:           # --help, --version, or a usage error (one line, 1)
+        return e.code if isinstance(e.code, int) else 1
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     if not args.verbose:

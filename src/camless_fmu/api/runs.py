@@ -88,6 +88,12 @@ def validate_scenario(scenario=DEFAULT_SCENARIO, parameters: dict | None = None,
     """Check a run without running it: everything :func:`simulate_scenario` checks before any FMU
     runs, with the same arguments.
 
+    Parameters
+    ----------
+    scenario, parameters, scheme, step_size, cycles, stop_time, fmu_dir
+        As for :func:`simulate_scenario` (the FMUs are built into ``fmu_dir`` when missing: their
+        model descriptions hold the declarations).
+
     Returns
     -------
     dict
@@ -162,7 +168,13 @@ def build_fmus(dest=None, *, fmi: int = 2, rebuild: bool = False) -> list:
 
 
 def list_scenarios() -> list:
-    """The names of the scenarios shipped with the package (``scenarios/*.toml``)."""
+    """The scenarios shipped with the package.
+
+    Returns
+    -------
+    list of str
+        Their names (``scenarios/*.toml``), each one a :func:`simulate_scenario` takes.
+    """
     from camless_fmu.studies.scenario import list_scenarios as _list
 
     return [p.stem for p in _list()]
@@ -170,6 +182,13 @@ def list_scenarios() -> list:
 
 def list_parameters(scenario=DEFAULT_SCENARIO, fmu_dir=None) -> dict:
     """Every parameter a scenario's system takes, with its declaration.
+
+    Parameters
+    ----------
+    scenario : str or pathlib.Path
+        A scenario's name or file: its system (the default five FMUs, or its ``.ssp``).
+    fmu_dir : str or pathlib.Path, optional
+        Folder of the FMUs (default: the package's own).
 
     Returns
     -------
@@ -240,7 +259,8 @@ def run_sweep(grid: dict, output_dir="results/sweep", *, cycles: float = 1.0, sc
 
     out = _claim(output_dir, resume, overwrite)
     rows = _run({k: list(v) for k, v in grid.items()}, out, fmu_dir=fmu_dir, workers=workers, scheduler=scheduler,
-                progress=progress, resume=resume, cycles=cycles, scheme=scheme, controller=controller)
+                progress=progress, resume=resume, cycles=cycles, scheme=scheme, controller=controller,
+                replace=overwrite)
     units = json.loads((out / "sweep.json").read_text()).get("units", {})
     result = SweepResult(rows, list(grid), units, out)
     if plot:
@@ -279,7 +299,7 @@ def run_monte_carlo(plants: int = 100, output_dir="results/montecarlo", *, seed:
         raise InputError(f"plants = {plants!r} is not a whole number of at least 1")
     out = _claim(output_dir, resume, overwrite)
     summary = _run(plants, out, fmu_dir=fmu_dir, workers=workers, scheduler=scheduler, scheme=scheme, seed=seed,
-                   resume=resume, progress=progress)
+                   resume=resume, progress=progress, replace=overwrite)
     data = json.loads((out / "sweep.json").read_text())
     rows = data["rows"]
     stats = {k: v for k, v in summary.items() if k not in ("throughput", "failed_rows", "table", "errors", "landings")}

@@ -114,17 +114,18 @@ def _num(v):
 SWEEP_FILES = ("points.jsonl", "sweep.csv", "sweep.json", "INCOMPLETE", "montecarlo.json", "montecarlo.png")
 
 
-def claim_out_dir(out_dir, resume: bool = False, force: bool = False) -> Path:
+def claim_out_dir(out_dir, resume: bool = False, force: bool = False, remove: bool = False) -> Path:
     """The folder of a new sweep: refused (:class:`SweepError`) when it holds a sweep's files
-    already, unless the sweep is resumed (``resume``) or replaced (``force``: its files and plots
-    are removed first)."""
+    already, unless the sweep is resumed (``resume``) or replaced (``force``; ``remove``: the old
+    sweep's files and plots are removed now, as :func:`run_points` does once the new points are
+    checked)."""
     out = Path(out_dir)
     held = [n for n in SWEEP_FILES if (out / n).exists()] + sorted(p.name for p in out.glob("error_vs_*.png"))
     if held and not resume:
         if not force:
             raise SweepError(f"{out} holds a sweep already ({', '.join(held)}): resume it (--resume), replace it "
                              f"(--force) or give another folder (--out)")
-        for name in held:
+        for name in held if remove else ():
             (out / name).unlink()
     return out
 
@@ -200,7 +201,7 @@ def _batch_size(n: int, workers: int) -> int:
 
 def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler: str | None = None,
                progress: bool = True, verbose: bool = False, bundle=None, resume: bool = False,
-               batch: int | None = None, **kw) -> list:
+               batch: int | None = None, replace: bool = False, **kw) -> list:
     """Run a list of points (``{"component.parameter": value}`` each, e.g. plants drawn at
     random) on Dask; rows in the order of ``points``.
 
@@ -208,7 +209,8 @@ def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler:
     ``sweep.json`` at the end (:class:`~camless_fmu.studies.sweep_store.SweepStore`; also when the
     sweep is stopped, with a file ``INCOMPLETE``). ``resume``: keep the points a stopped sweep
     of the same points, settings and FMUs finished in ``out_dir``, and compute the others only.
-    ``batch``: points per task (default: :func:`_batch_size`). The cluster's own log is shown only
+    ``batch``: points per task (default: :func:`_batch_size`). ``replace``: remove the files and
+    plots of another sweep in ``out_dir`` once the points are checked (:func:`claim_out_dir`). The cluster's own log is shown only
     with ``verbose`` (its warnings and errors always). ``bundle`` (``fmu_bundle(...)``) gives the
     FMUs as bytes instead of ``fmu_dir``. ``kw``: the settings of every point
     (:func:`~camless_fmu.studies.sweep_points.run_point`)."""
@@ -232,6 +234,8 @@ def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler:
     checked = check_points(points, fmu_dir, kw.get("controller", "CascadeController"), kw.get("base"), kw)
     points = checked["points"]
     units = {k: d.unit for k, d in checked["declarations"].items()}
+    if replace:
+        claim_out_dir(out_dir, resume, force=True, remove=True)
     store = SweepStore(out_dir, points, settings=kw, fmu_bundle=digest)
     try:
         done = store.open(resume)
