@@ -139,7 +139,8 @@ def sweep_figures(rows, keys, units: dict | None = None) -> dict:
             x = np.array([r[key] for r in rs], dtype=float)
             y = np.array([np.nan if r.get("max_position_error") is None else r["max_position_error"] for r in rs])
             errors += list(y[np.isfinite(y)] * 1e6)
-            label = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in zip(others, g))
+            label = ", ".join((f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}")
+                              + (f" {units[k]}" if units.get(k) else "") for k, v in zip(others, g))
             ax.plot(x, y * 1e6, "o-", label=label or None)
             bad = ~np.isfinite(y)
             if bad.any():
