@@ -256,7 +256,7 @@ README_LABELS = [("master-gs", "this master, Gauss-Seidel"), ("master-jacobi", "
 
 
 def _tables(rows) -> tuple[str, str]:
-    """(README's table, docs/performance.md's tables) of a run's rows."""
+    """(docs/development.md's table, docs/performance.md's tables) of a run's rows."""
     by = {r["case"]: r for r in rows if "us_per_step" in r}
     ref, floor = by["master-gs"]["us_per_step"], by["floor"]["us_per_step"]
     readme = ["| case | µs per step | real-time factor | peak memory [MB] | time / this master | time / floor |",
@@ -306,14 +306,14 @@ def quotes(rows) -> dict:
 
 
 def _splice_docs(rows):
-    """Write the run's tables into README.md and docs/performance.md between their markers, and
-    the sentences quoting it into docs/import-guide.md."""
+    """Write the run's tables into docs/development.md and docs/performance.md between their
+    markers, and the sentences quoting it into docs/import-guide.md."""
     from camless_fmu.analysis.docgen import between_markers
 
     root = Path(__file__).resolve().parents[1]
     readme, perf = _tables(rows)
     command = "python benchmarks/bench.py --docs"
-    parts = [(root / "README.md", command, readme), (root / "docs" / "performance.md", command, perf)]
+    parts = [(root / "docs" / "development.md", command, readme), (root / "docs" / "performance.md", command, perf)]
     parts += [(root / "docs" / "import-guide.md", f"{command}: {name}", text) for name, text in quotes(rows).items()]
     for doc, marker, text in parts:
         body = between_markers(doc.read_text(), marker, text)
@@ -331,7 +331,7 @@ def main():
     ap.add_argument("--only")
     ap.add_argument("--per-fmu", action="store_true")
     ap.add_argument("--repeat", type=int, default=7, help="runs per case (the fastest is reported)")
-    ap.add_argument("--docs", action="store_true", help="write the tables into README.md and docs/performance.md")
+    ap.add_argument("--docs", action="store_true", help="write the tables into docs/development.md and docs/performance.md")
     ap.add_argument("--child")
     a = ap.parse_args()
     if a.child:
