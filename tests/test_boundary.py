@@ -210,3 +210,20 @@ def test_the_console_command_exits_1_with_one_line(argv, fmu_dir, tmp_path):
                         *argv], capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert p.returncode == 1 and p.stdout == "" and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert "Traceback" not in p.stderr and not list(tmp_path.iterdir())
+
+
+def test_a_system_files_parameter_bindings_are_checked_too(fmu_dir, tmp_path, capsys):
+    """An .ssp binds parameter values of its own: validate and a scenario that runs the system
+    refuse one outside its range, naming the file."""
+    from camless_fmu.cosim.system import default_system, write_ssp
+
+    system = default_system(fmu_dir)
+    system.component("hydraulic").parameters["p_S"] = -1.0
+    ssp = write_ssp(system, tmp_path / "bad.ssp")
+    assert main(["validate", str(ssp)]) == 1
+    out = capsys.readouterr().out
+    assert "hydraulic.p_S = -1 Pa is outside its range (0, 1e+09] Pa" in out and str(ssp) in out
+    sc = tmp_path / "s.toml"
+    sc.write_text('name = "s"\nsystem = "bad.ssp"\n')
+    with pytest.raises(camless_fmu.InputError, match=r"bad\.ssp: hydraulic\.p_S = -1 Pa is outside its range"):
+        camless_fmu.validate_scenario(sc)

@@ -94,6 +94,7 @@ def cmd_validate(a):
     from fmpy.validation import validate_fmu
 
     from camless_fmu.cosim.system import read_ssp, validate_system
+    from camless_fmu.studies.checks import check_parameters
     from camless_fmu.studies.scenario import ScenarioError, find_scenario
 
     bad = 0
@@ -113,7 +114,9 @@ def cmd_validate(a):
                 else:
                     print(f"{path}: no problems found")
             elif path.suffix == ".ssp":
-                validate_system(read_ssp(path))
+                system = read_ssp(path)
+                check_parameters({f"{c.name}.{n}": v for c in system.components for n, v in c.parameters.items()},
+                                 validate_system(system))
                 print(f"{path}: valid system")
             elif path.suffix == ".toml":
                 print(f"{path}: {_validate_scenario(path, a)}")
@@ -166,8 +169,7 @@ def cmd_plot(a):
 
     res, meta = read_result(a.result)
     paths = plot_result(a.result, res, PLOTS, title=meta.get("scenario", {}).get("name", ""))
-    for p in paths:
-        print(p)
+    print("\n".join(map(str, paths)))
     return 0
 
 
@@ -256,8 +258,7 @@ def cmd_report(a):
 def cmd_kit(a):
     from camless_fmu.analysis.kits import build_kits
 
-    for folder in build_kits(a.dest, _fmus(a), a.names or None):
-        print(folder)
+    print("\n".join(map(str, build_kits(a.dest, _fmus(a), a.names or None))))
     return 0
 
 

@@ -181,7 +181,12 @@ def prepare_run(scenario, overrides: dict | None = None, fmu_dir=None, **setting
     except InputError as e:
         raise InputError(f"{sc.path or sc.name}: {e}") from None
     asked = check_parameters(dict(overrides or {}), ports)
-    for key, value in {**checked, **asked}.items():
+    bound = {f"{c.name}.{n}": v for c in system.components for n, v in c.parameters.items()}
+    try:                                          # the system file's own parameter bindings
+        bound = check_parameters({k: v for k, v in bound.items() if k not in checked and k not in asked}, ports)
+    except InputError as e:
+        raise InputError(f"{sc.resolve(sc.system)}: {e}") from None
+    for key, value in {**bound, **checked, **asked}.items():
         comp, name = key.split(".", 1)
         system.component(comp).parameters[name] = value
     for key, value in asked.items():
