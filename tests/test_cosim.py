@@ -379,12 +379,12 @@ def test_one_physical_quantity_two_fmus_one_value(fmu_dir):
 
 
 def test_published_benchmark_tables_are_those_of_the_recorded_run():
-    """README and docs/performance.md show the run recorded in benchmarks/bench.json (the
-    figures come from `python benchmarks/bench.py --per-fmu --repeat 7 --json ...`)."""
+    """docs/development.md and docs/performance.md show the run recorded in benchmarks/bench.json
+    (the figures come from `python benchmarks/bench.py --per-fmu --repeat 7 --json ...`)."""
     import json
 
     rows = {r["case"]: r for r in json.loads((ROOT / "benchmarks" / "bench.json").read_text()) if "us_per_step" in r}
-    readme, perf = (ROOT / "README.md").read_text(), (ROOT / "docs" / "performance.md").read_text()
+    readme, perf = (ROOT / "docs" / "development.md").read_text(), (ROOT / "docs" / "performance.md").read_text()
     for case in ("master-gs", "master-jacobi", "monolithic", "physics", "bare-fmi", "floor", "pure:physics",
                  "pure:bare-fmi"):
         r = rows[case]
