@@ -122,3 +122,17 @@ def test_a_drive_at_its_limit_is_flagged_in_the_summary():
         (drive,) = [ln for ln in text.splitlines() if ln.startswith("drive")]
         assert ("SATURATED at its 150 V limit for 60 µs (3 steps)" in drive) == flagged, drive
     assert "µm" in text and "um " not in text
+
+
+def test_a_run_whose_drive_sits_at_the_controllers_clamp_is_flagged(fmu_dir):
+    """The limit a run is judged against is the lower of the controller's clamp and the stack's
+    rating (both 150 V by default): with the clamp lowered to 120 V the drive sits there, and the
+    summary says so."""
+    import camless_fmu
+
+    r = camless_fmu.simulate_scenario("exhaust-8000rpm", {"controller.V_max": 120.0}, fmu_dir=fmu_dir)
+    m = r.metrics
+    assert m["V_in_max"] == pytest.approx(120.0) and m["drive_limit"] == 120.0
+    assert m["drive_at_limit_time"] >= 10 * 20e-6
+    (drive,) = [ln for ln in r.summary().splitlines() if ln.startswith("drive")]
+    assert "SATURATED at its 120 V limit" in drive, drive

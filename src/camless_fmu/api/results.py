@@ -27,7 +27,8 @@ class SimulationResult:
         Figures of merit in SI units: ``max_position_error`` [m], ``max_position_error_rel``
         (share of the lift), ``seating_velocity`` [m/s] (None when the valve did not land),
         ``V_in_min`` / ``V_in_max`` [V], ``drive_limit`` [V] and ``drive_at_limit_time`` [s]
-        (the time the drive sat at the top of the stack's range), ``F_gas_peak`` [N], ...
+        (the time the drive sat at the top of its range: the lower of the controller's clamp
+        and the stack's rating), ``F_gas_peak`` [N], ...
     parameters : dict
         Component -> {parameter: value}: every parameter of every FMU as the run used it.
     scenario : str

@@ -28,7 +28,8 @@ def _longest_at_extreme(t, V) -> float:
 def metrics(res: Result, lift: float | None = None, drive_limit: float | None = None) -> dict:
     """Tracking and force figures of a run (SI units).
 
-    ``drive_limit`` [V]: the top of the drive voltage range (the piezo stack's ``V_max``);
+    ``drive_limit`` [V]: the top of the drive voltage range (the lower of the controller's clamp
+    and the piezo stack's rating);
     ``drive_at_limit_time`` [s] is then the time the drive ``V_in`` spends at it (or above).
 
     ``max_position_error`` counts every sample in which the reference is above zero (so the

@@ -328,12 +328,12 @@ def _run_scenario(run: PreparedRun, slaves, out_dir, progress, write, engine) ->
 
 
 def _drive_limit(parameters: dict, ports: dict):
-    """The top of the drive voltage range [V]: the ``V_max`` of the component driven by ``V_in``
-    (the piezo stack's rating), or None."""
-    for name, p in ports.items():
-        if "V_in" in p["inputs"] and p["parameters"].get("V_max", (None, None))[1] == "V":
-            return float(parameters[name]["parameters"]["V_max"])
-    return None
+    """The top of the drive voltage range [V]: the lower of the ``V_max`` of the component that
+    outputs ``V_in`` (the controller's clamp) and of the one driven by it (the piezo stack's
+    rating), or None when neither declares one."""
+    limits = [float(parameters[name]["parameters"]["V_max"]) for name, p in ports.items()
+              if "V_in" in {**p["inputs"], **p["outputs"]} and p["parameters"].get("V_max", (None, None))[1] == "V"]
+    return min(limits) if limits else None
 
 
 def _effective_parameters(system, ports):
