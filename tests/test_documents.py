@@ -5,9 +5,9 @@ The reports (``camless-fmu report NAME``) and the benchmark (``python benchmarks
 name the command: ``<!-- begin: COMMAND -->``, or ``<!-- begin: COMMAND: PART -->`` for a
 sentence. Here each such sentence is made again from the JSON the run recorded
 (``docs/results/*.json``, ``benchmarks/bench.json``) and must be the text between its markers;
-and the documents no command writes (the README, the import guide, the tests' own text) may
-quote a closed-loop figure (a tracking error in % of the lift, a landing speed) only if a
-recorded run has it.
+and the documents no command writes (the README, the changelog, the API and development pages,
+the import guide, the examples, the tests' own text) may quote a closed-loop figure (a tracking
+error in % of the lift, a landing speed) only if a recorded run has it.
 """
 
 from __future__ import annotations
@@ -24,12 +24,14 @@ from camless_fmu.analysis.quotes import QUOTES
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
-DOCUMENTS = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
+DOCUMENTS = [ROOT / "README.md", ROOT / "CHANGELOG.md"] + sorted((ROOT / "docs").glob("*.md"))
 #: the headline runs (the events in every host, the controllers)
 EVENTS = ("hosts.json", "controllers.json")
 #: written by no command -> the recorded runs its closed-loop figures must come from
-UNWRITTEN = {ROOT / "README.md": EVENTS, ROOT / "docs" / "import-guide.md": EVENTS,
+UNWRITTEN = {ROOT / "README.md": EVENTS, ROOT / "CHANGELOG.md": EVENTS, ROOT / "docs" / "api.md": EVENTS,
+             ROOT / "docs" / "development.md": EVENTS, ROOT / "docs" / "import-guide.md": EVENTS,
              ROOT / "docs" / "reliability.md": EVENTS + ("faults.json",),
+             **{f: EVENTS for f in sorted((ROOT / "examples").glob("*.py"))},
              **{f: EVENTS for f in sorted((ROOT / "tests").glob("test_*.py")) if f.name != "test_documents.py"}}
 
 
