@@ -38,11 +38,32 @@ def test_a_bad_grid_is_refused_before_any_worker_starts(grid, expected, fmu_dir,
     assert not (out / "points.jsonl").exists()
 
 
-def test_bad_settings_and_plant_counts_are_refused_too(fmu_dir, tmp_path, capsys, no_cluster):
-    assert main(["sweep", "lift.rpm=7000", "--cycles", "0", "--fmus", str(fmu_dir), "--out", str(tmp_path)]) == 1
-    assert "cycles = 0 is outside its range (0, 10000] (no unit)" in capsys.readouterr().err
-    assert main(["montecarlo", "--plants", "0", "--fmus", str(fmu_dir), "--out", str(tmp_path / "mc")]) == 1
-    assert "--plants 0: at least one plant" in capsys.readouterr().err
+@pytest.mark.parametrize("argv,expected", [
+    (["sweep", "lift.rpm=7000", "--cycles", "0"], "cycles = 0 is outside its range (0, 10000] (no unit)"),
+    (["sweep", "lift.rpm=7000", "--workers", "0"], "workers = 0 is outside its range [1, inf) (no unit)"),
+    (["sweep", "lift.rpm=7000", "--batch", "0"], "batch = 0 is outside its range [1, inf) (no unit)"),
+    (["montecarlo", "--plants", "0"], "plants = 0 is outside its range [1, inf) (no unit)"),
+    (["montecarlo", "--plants", "-5"], "plants = -5 is outside its range [1, inf) (no unit)"),
+    (["montecarlo", "--plants", "3", "--workers", "0"], "workers = 0 is outside its range [1, inf) (no unit)"),
+])
+def test_bad_settings_and_plant_counts_are_refused_too(argv, expected, fmu_dir, tmp_path, capsys, no_cluster):
+    """Refused before a cluster starts and before anything is written (a folder left holding a
+    sweep's files would refuse the next sweep)."""
+    out = tmp_path / "out"
+    assert main([*argv, "--fmus", str(fmu_dir), "--out", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert expected in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists() or not list(out.iterdir())
+
+
+def test_the_api_refuses_a_count_below_one_before_a_cluster_starts(fmu_dir, tmp_path, no_cluster):
+    import camless_fmu
+
+    with pytest.raises(camless_fmu.InputError, match=r"^plants = 0 is outside its range \[1, inf\) \(no unit\)$"):
+        camless_fmu.run_monte_carlo(0, tmp_path / "mc", fmu_dir=fmu_dir)
+    with pytest.raises(camless_fmu.InputError, match=r"^workers = 0 is outside its range"):
+        camless_fmu.run_sweep({"lift.rpm": [7000.0]}, tmp_path / "sw", workers=0, fmu_dir=fmu_dir)
+    assert not list(tmp_path.iterdir())
 
 
 def test_a_folder_holding_a_sweep_is_refused_without_force(fmu_dir, tmp_path, capsys, no_cluster):

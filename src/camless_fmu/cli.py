@@ -227,11 +227,8 @@ def cmd_sweep(a):
 
 def cmd_montecarlo(a):
     from camless_fmu.analysis.robustness import run_monte_carlo
-    from camless_fmu.studies.checks import InputError
     from camless_fmu.studies.sweep import claim_out_dir, throughput_line
 
-    if a.plants < 1:
-        raise InputError(f"--plants {a.plants}: at least one plant")
     out = claim_out_dir(a.out, resume=a.resume, force=a.force)
     try:
         summary = run_monte_carlo(a.plants, out, fmu_dir=_fmus(a), workers=a.workers, scheduler=a.scheduler,

@@ -246,8 +246,10 @@ def run_monte_carlo(n: int, out, fmu_dir=None, workers: int = 2, scheduler: str 
     throughput) and ``montecarlo.png``; returns the statistics, the throughput and the rows of
     the plants that failed (``failed_rows``, each with its index ``plant``). When every plant failed there are no statistics
     (and no plot): the summary holds the failures only."""
+    from camless_fmu.studies.checks import Declaration, check_value
     from camless_fmu.studies.sweep import run_points
 
+    n = check_value(Declaration("plants", "Integer", "", 1, None), n)
     out = Path(out)
     plants = draw_plants(n, seed=seed)
     rows = run_points(plants, out, fmu_dir, workers=workers, scheduler=scheduler, progress=progress,

@@ -203,12 +203,6 @@ def list_parameters(scenario=DEFAULT_SCENARIO, fmu_dir=None) -> dict:
     return {d.name: d for c, p in run.ports.items() for d in declarations(c, p).values()}
 
 
-def _claim(output_dir, resume: bool, overwrite: bool) -> Path:
-    from camless_fmu.studies.sweep import claim_out_dir
-
-    return claim_out_dir(output_dir, resume=resume, force=overwrite)
-
-
 def run_sweep(grid: dict, output_dir="results/sweep", *, cycles: float = 1.0, scheme: str = "gauss-seidel",
               controller: str = "CascadeController", workers: int = 2, scheduler: str | None = None,
               resume: bool = False, overwrite: bool = False, fmu_dir=None, progress: bool = False,
@@ -229,7 +223,7 @@ def run_sweep(grid: dict, output_dir="results/sweep", *, cycles: float = 1.0, sc
     controller : str
         The controller FMU of the default system.
     workers : int
-        Worker processes of the local cluster.
+        Worker processes of the local cluster (at least 1).
     scheduler : str, optional
         Address of an existing Dask scheduler instead of a local cluster.
     resume : bool
@@ -251,13 +245,14 @@ def run_sweep(grid: dict, output_dir="results/sweep", *, cycles: float = 1.0, sc
     Raises
     ------
     InputError
-        A misspelt parameter or a value outside its range, before any worker starts.
+        A misspelt parameter, a value outside its range or fewer than one worker, before any
+        worker starts.
     camless_fmu.studies.sweep.SweepError
         A folder that holds another sweep, or workers of another build.
     """
-    from camless_fmu.studies.sweep import run_sweep as _run
+    from camless_fmu.studies.sweep import claim_out_dir, run_sweep as _run
 
-    out = _claim(output_dir, resume, overwrite)
+    out = claim_out_dir(output_dir, resume=resume, force=overwrite)
     rows = _run({k: list(v) for k, v in grid.items()}, out, fmu_dir=fmu_dir, workers=workers, scheduler=scheduler,
                 progress=progress, resume=resume, cycles=cycles, scheme=scheme, controller=controller,
                 replace=overwrite)
@@ -292,12 +287,18 @@ def run_monte_carlo(plants: int = 100, output_dir="results/montecarlo", *, seed:
         With :attr:`SweepResult.statistics`: ``error_p50``, ``error_p95``, ``error_max`` [% of
         the lift], ``landing_p50``, ``landing_p95``, ``landing_max`` [m/s], ``failed``,
         ``not_landed``, ``saturated`` (plants whose drive sat at a limit for over 0.1 ms).
+
+    Raises
+    ------
+    InputError
+        A number of plants or workers below 1, before any worker starts.
+    camless_fmu.studies.sweep.SweepError
+        As for :func:`run_sweep`.
     """
     from camless_fmu.analysis.robustness import run_monte_carlo as _run
+    from camless_fmu.studies.sweep import claim_out_dir
 
-    if isinstance(plants, bool) or not isinstance(plants, int) or plants < 1:
-        raise InputError(f"plants = {plants!r} is not a whole number of at least 1")
-    out = _claim(output_dir, resume, overwrite)
+    out = claim_out_dir(output_dir, resume=resume, force=overwrite)
     summary = _run(plants, out, fmu_dir=fmu_dir, workers=workers, scheduler=scheduler, scheme=scheme, seed=seed,
                    resume=resume, progress=progress, replace=overwrite)
     data = json.loads((out / "sweep.json").read_text())

@@ -32,11 +32,13 @@ import json
 import time as _time
 from pathlib import Path
 
+from camless_fmu.studies.checks import Declaration, check_value
 from camless_fmu.studies.paths import default_fmu_dir
 from camless_fmu.studies.sweep_points import COLUMNS, run_point, run_shipped_point, worker_fmu_dir
 
 __all__ = ["run_point", "run_points", "run_sweep", "parse_grid", "fmu_bundle", "SweepError", "COLUMNS",
-           "run_shipped_point", "worker_fmu_dir", "throughput_line", "check_points", "claim_out_dir", "SWEEP_FILES"]
+           "run_shipped_point", "worker_fmu_dir", "throughput_line", "check_points", "claim_out_dir", "SWEEP_FILES",
+           "CLUSTER"]
 
 
 class SweepError(RuntimeError):
@@ -109,6 +111,10 @@ def _num(v):
             pass
     return v
 
+
+#: the numbers of a sweep's cluster, with their ranges (checked before it starts)
+CLUSTER = {"workers": Declaration("workers", "Integer", "", 1, None, description="worker processes of a local cluster"),
+           "batch": Declaration("batch", "Integer", "", 1, None, description="points per task")}
 
 #: the files a sweep or a Monte-Carlo run writes into its folder (and the plots drawn there)
 SWEEP_FILES = ("points.jsonl", "sweep.csv", "sweep.json", "INCOMPLETE", "montecarlo.json", "montecarlo.png")
@@ -223,6 +229,10 @@ def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler:
     from camless_fmu.studies.sweep_store import StoreMismatch, SweepStore
 
     t_start = _time.perf_counter()
+    if not scheduler:
+        workers = check_value(CLUSTER["workers"], workers)
+    if batch is not None:
+        batch = check_value(CLUSTER["batch"], batch)
     if bundle is None:
         fmu_dir = str(Path(default_fmu_dir() if fmu_dir is None else fmu_dir).resolve())
         ensure_fmus(fmu_dir)
