@@ -123,6 +123,16 @@ def test_the_result_files_round_trip_with_every_signal_and_its_unit(fmu_dir, tmp
         r["hydraulic.xv"]
 
 
+def test_a_folder_that_holds_no_result_is_named(tmp_path, capsys):
+    from camless_fmu.cli import main
+
+    with pytest.raises(FileNotFoundError, match=rf"^{re.escape(str(tmp_path))} is not a result folder \(no metadata.json\)$"):
+        camless_fmu.load_result(tmp_path)
+    assert main(["plot", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err == f"camless-fmu plot: error: {tmp_path} is not a result folder (no metadata.json)\n", err
+
+
 def test_the_version_is_the_build_name(capsys):
     from camless_fmu.cli import main
 

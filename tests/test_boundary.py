@@ -227,3 +227,9 @@ def test_a_system_files_parameter_bindings_are_checked_too(fmu_dir, tmp_path, ca
     sc.write_text('name = "s"\nsystem = "bad.ssp"\n')
     with pytest.raises(camless_fmu.InputError, match=r"bad\.ssp: hydraulic\.p_S = -1 Pa is outside its range"):
         camless_fmu.validate_scenario(sc)
+
+
+def test_validate_names_a_scenario_it_cannot_find(capsys):
+    assert main(["validate", "exhaust-9000rpm"]) == 1
+    out = capsys.readouterr().out
+    assert out.startswith("exhaust-9000rpm: no scenario 'exhaust-9000rpm' (looked for") and out.count("\n") == 1, out

@@ -7,7 +7,6 @@ a refusal is one line on stderr and exit status 1.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
 import sys
 from pathlib import Path
@@ -95,15 +94,14 @@ def cmd_validate(a):
 
     from camless_fmu.cosim.system import read_ssp, validate_system
     from camless_fmu.studies.checks import check_parameters
-    from camless_fmu.studies.scenario import ScenarioError, find_scenario
+    from camless_fmu.studies.scenario import find_scenario
 
     bad = 0
     for p in a.paths:
         path = Path(p)
         try:
             if path.suffix not in (".fmu", ".ssp", ".toml") and not path.exists():
-                with contextlib.suppress(ScenarioError):
-                    path = find_scenario(p)              # a scenario by its name
+                path = find_scenario(p)              # a scenario by its name
             if path.suffix == ".fmu":
                 problems = validate_fmu(str(path))
                 if problems:

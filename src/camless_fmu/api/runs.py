@@ -69,17 +69,18 @@ def simulate_scenario(scenario=DEFAULT_SCENARIO, parameters: dict | None = None,
                            write=output_dir is not None, overrides=parameters, engine=engine, scheme=scheme,
                            step=step_size, cycles=cycles, stop_time=stop_time)
     except CoSimulationError as e:
-        if getattr(e, "folder", None) is not None and e.result is not None and len(e.result.time) > 1:
-            from camless_fmu.analysis.plots import plot_result
-
-            plot_result(e.folder, e.result, e.run.scenario.plots, title=e.run.scenario.name)
+        _plot(getattr(e, "folder", None), e.result, getattr(e, "run", None))      # the partial result too
         raise
-    r = SimulationResult(out.result, out.meta, out.folder)
-    if out.folder is not None and len(out.result.time) > 1:
+    _plot(out.folder, out.result, out.run)
+    return SimulationResult(out.result, out.meta, out.folder)
+
+
+def _plot(folder, result, run):
+    """Draw a run's plots into its result folder (when it wrote one, of more than one sample)."""
+    if folder is not None and result is not None and len(result.time) > 1:
         from camless_fmu.analysis.plots import plot_result
 
-        plot_result(out.folder, out.result, out.run.scenario.plots, title=out.run.scenario.name)
-    return r
+        plot_result(folder, result, run.scenario.plots, title=run.scenario.name)
 
 
 def validate_scenario(scenario=DEFAULT_SCENARIO, parameters: dict | None = None, *, scheme: str | None = None,
@@ -127,12 +128,14 @@ def load_result(folder) -> SimulationResult:
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    FileNotFoundError
+        A folder without ``metadata.json`` or ``signals.npz``.
     """
     from camless_fmu.cosim.result import read_result
 
-    folder = Path(folder)
-    if not (folder / "metadata.json").exists():
-        raise InputError(f"{folder} is not a result folder (no metadata.json)")
     res, meta = read_result(folder)
     return SimulationResult(res, meta, folder)
 

@@ -181,7 +181,11 @@ def write_result(folder, res: Result, meta: dict) -> Path:
 
 
 def read_result(folder) -> tuple[Result, dict]:
+    """The result and the metadata of a result folder of :func:`write_result`."""
     folder = Path(folder)
+    for name in ("metadata.json", "signals.npz"):
+        if not (folder / name).is_file():
+            raise FileNotFoundError(f"{folder} is not a result folder (no {name})")
     meta = json.loads((folder / "metadata.json").read_text())
     z = np.load(folder / "signals.npz")
     sig = {k: z[k] for k in z.files if k != "time"}

@@ -39,10 +39,11 @@ log = logging.getLogger("camless_fmu.studies.runner")
 
 
 def system_for(sc: Scenario, fmu_dir=None) -> System:
-    """The system a scenario runs: default or from its .ssp, with its replacements and parameters."""
+    """The system a scenario runs: default (its FMUs in ``fmu_dir``, default
+    :func:`~camless_fmu.studies.paths.default_fmu_dir`, built by :func:`prepare_run`) or from its
+    .ssp, with its replacements and parameters."""
     if sc.system == "default":
         fmu_dir = default_fmu_dir() if fmu_dir is None else fmu_dir
-        ensure_fmus(fmu_dir)
         system = default_system(fmu_dir, controller=sc.controller, position_sensor=sc.position_sensor)
     else:
         system = read_ssp(sc.resolve(sc.system))
