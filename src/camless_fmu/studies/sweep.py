@@ -216,41 +216,23 @@ def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler:
     sweep is stopped, with a file ``INCOMPLETE``). ``resume``: keep the points a stopped sweep
     of the same points, settings and FMUs finished in ``out_dir``, and compute the others only.
     ``batch``: points per task (default: :func:`_batch_size`). ``replace``: remove the files and
-    plots of another sweep in ``out_dir`` once the points are checked (:func:`claim_out_dir`). The cluster's own log is shown only
-    with ``verbose`` (its warnings and errors always). ``bundle`` (``fmu_bundle(...)``) gives the
-    FMUs as bytes instead of ``fmu_dir``. ``kw``: the settings of every point
-    (:func:`~camless_fmu.studies.sweep_points.run_point`)."""
+    plots of another sweep in ``out_dir`` once the points are checked (:func:`claim_out_dir`).
+    The cluster's own log is shown only with ``verbose`` (its warnings and errors always).
+    ``bundle`` (``fmu_bundle(...)``) gives the FMUs as bytes instead of ``fmu_dir``. ``kw``: the
+    settings of every point (:func:`~camless_fmu.studies.sweep_points.run_point`). Nothing is
+    written and no cluster starts before the points, ``workers`` and ``batch`` are checked."""
     import logging
 
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
 
-    from camless_fmu.fmi.build import ensure_fmus
     from camless_fmu.studies.sweep_points import run_shipped_points, warm_up
-    from camless_fmu.studies.sweep_store import StoreMismatch, SweepStore
 
     t_start = _time.perf_counter()
     if not scheduler:
         workers = check_value(CLUSTER["workers"], workers)
     if batch is not None:
         batch = check_value(CLUSTER["batch"], batch)
-    if bundle is None:
-        fmu_dir = str(Path(default_fmu_dir() if fmu_dir is None else fmu_dir).resolve())
-        ensure_fmus(fmu_dir)
-        bundle = fmu_bundle(fmu_dir)
-    else:
-        fmu_dir = worker_fmu_dir(*bundle)
-    blobs, digest = bundle
-    # names and values checked on the FMUs themselves before the cluster starts
-    checked = check_points(points, fmu_dir, kw.get("controller", "CascadeController"), kw.get("base"), kw)
-    points = checked["points"]
-    units = {k: d.unit for k, d in checked["declarations"].items()}
-    if replace:
-        claim_out_dir(out_dir, resume, force=True, remove=True)
-    store = SweepStore(out_dir, points, settings=kw, fmu_bundle=digest)
-    try:
-        done = store.open(resume)
-    except StoreMismatch as e:
-        raise SweepError(str(e)) from None
+    points, units, (blobs, digest), store, done = _open_store(points, out_dir, fmu_dir, bundle, resume, replace, kw)
     rows = [done.get(i) for i in range(len(points))]
     todo = [i for i in range(len(points)) if rows[i] is None]
     saved = {} if verbose else _quiet_cluster_logs()
@@ -258,22 +240,7 @@ def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler:
     n_workers, t0, computed = 0, None, []
     try:
         if todo:
-            if scheduler:
-                client = Client(scheduler)
-            else:
-                from camless_fmu.studies import worker_path
-
-                # a worker's logs of its task transitions (10,000 entries by default, each holding
-                # the task's data) grow by about 10 kB a point until full: they read as a leak
-                import dask
-
-                with dask.config.set({"distributed.admin.low-level-log-length": WORKER_LOG_LENGTH,
-                                      "distributed.admin.log-length": WORKER_LOG_LENGTH}):
-                    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=None,
-                                           silence_logs=logging.INFO if verbose else logging.WARNING,
-                                           preload=[worker_path.__file__])
-                client = Client(cluster)
+            client, cluster = _start_client(scheduler, workers, verbose)
             n_workers = check_workers(client)
             shipped = client.scatter(blobs, broadcast=True)
             # every worker unpacks and instantiates the FMUs before the clock of the points starts
@@ -328,6 +295,59 @@ def run_points(points: list, out_dir, fmu_dir=None, workers: int = 2, scheduler:
         if t0 is not None:      # refused before any point ran (the workers' check): no table
             store.finish(rows, dict(wall_time=wall, workers=n_workers, throughput=throughput, units=units))
     return rows
+
+
+def _open_store(points: list, out_dir, fmu_dir, bundle, resume: bool, replace: bool, kw: dict):
+    """What :func:`run_points` runs, checked before any cluster starts: the FMUs built in
+    ``fmu_dir`` (or given as ``bundle``), every point checked against their declarations, another
+    sweep's files removed (``replace``) and the store opened (``resume``: with the points a
+    stopped run finished). Returns the checked points, the unit of each key, the bundle, the store
+    and the finished rows by index."""
+    from camless_fmu.fmi.build import ensure_fmus
+    from camless_fmu.studies.sweep_store import StoreMismatch, SweepStore
+
+    if bundle is None:
+        fmu_dir = str(Path(default_fmu_dir() if fmu_dir is None else fmu_dir).resolve())
+        ensure_fmus(fmu_dir)
+        bundle = fmu_bundle(fmu_dir)
+    else:
+        fmu_dir = worker_fmu_dir(*bundle)
+    checked = check_points(points, fmu_dir, kw.get("controller", "CascadeController"), kw.get("base"), kw)
+    if replace:
+        claim_out_dir(out_dir, resume, force=True, remove=True)
+    store = SweepStore(out_dir, checked["points"], settings=kw, fmu_bundle=bundle[1])
+    try:
+        done = store.open(resume)
+    except StoreMismatch as e:
+        raise SweepError(str(e)) from None
+    units = {k: d.unit for k, d in checked["declarations"].items()}
+    return checked["points"], units, bundle, store, done
+
+
+def _start_client(scheduler: str | None, workers: int, verbose: bool):
+    """``(client, cluster)``: a client of the cluster at ``scheduler`` (``cluster`` None), or of a
+    new local cluster of ``workers`` processes."""
+    import logging
+
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    from camless_fmu.studies import worker_path
+
+    if scheduler:
+        return Client(scheduler), None
+    # a worker's logs of its task transitions (10,000 entries by default, each holding the task's
+    # data) grow by about 10 kB a point until full: they read as a leak
+    with dask.config.set({"distributed.admin.low-level-log-length": WORKER_LOG_LENGTH,
+                          "distributed.admin.log-length": WORKER_LOG_LENGTH}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.INFO if verbose else logging.WARNING,
+                               preload=[worker_path.__file__])
+    try:
+        return Client(cluster), cluster
+    except BaseException:
+        cluster.close()
+        raise
 
 
 def _throughput(computed: list, n_points: int, workers: int, startup: float, wall: float, cycles: float) -> dict:
