@@ -87,20 +87,26 @@ def test_a_run_by_name_with_parameters_is_named_after_them(fmu_dir, tmp_path):
 
 
 def test_the_result_files_round_trip_with_every_signal_and_its_unit(fmu_dir, tmp_path):
-    """signals.csv: names, then units, then samples; signals.mat: what scipy.io.loadmat reads,
-    every signal under its MATLAB name with its unit; both give back the run's values to the bit."""
+    """signals.csv: names, then units, then samples (read back with the csv module and numpy);
+    signals.mat: what scipy.io.loadmat reads, every signal under its MATLAB name with its unit;
+    both give back the run's values to the bit."""
+    import csv
+
     from scipy.io import loadmat
 
-    from camless_fmu.cosim.result import mat_name, read_csv, read_mat
+    from camless_fmu.cosim.result import mat_name
 
     r = camless_fmu.simulate_scenario("exhaust-8000rpm", fmu_dir=fmu_dir, output_dir=tmp_path, cycles=0.25)
     assert len(r.names) > 10 and r.units["hydraulic.x_v"] == "m" and r.units["controller.V_in"] == "V"
     lines = (r.folder / "signals.csv").read_text().splitlines()
     assert lines[0] == ",".join(f'"{n}"' for n in ["time", *r.names])
     assert lines[1] == ",".join(f'"{u}"' for u in ["s", *(r.units[n] for n in r.names)])
-    t, sig, units = read_csv(r.folder / "signals.csv")
-    assert np.array_equal(t, r.time) and units == r.units
-    assert all(np.array_equal(sig[n], r[n]) for n in r.names)
+    with open(r.folder / "signals.csv", newline="") as f:
+        names, units = next(csv.reader(f)), next(csv.reader(f))
+    assert names == ["time", *r.names] and dict(zip(names, units)) == {"time": "s", **r.units}
+    data = np.loadtxt(r.folder / "signals.csv", delimiter=",", skiprows=2)
+    assert data.shape == (len(r.time), len(names)) and np.array_equal(data[:, 0], r.time)
+    assert all(np.array_equal(data[:, i], r[n]) for i, n in enumerate(names) if i)
 
     m = loadmat(r.folder / "signals.mat")
     cell = [[str(x[0][0]) if x[0].size else "" for x in m[k]] for k in ("names", "variables", "units")]
@@ -108,8 +114,7 @@ def test_the_result_files_round_trip_with_every_signal_and_its_unit(fmu_dir, tmp
     assert cell[1] == ["time", *(mat_name(n) for n in r.names)]
     for n in r.names:
         assert np.array_equal(m[mat_name(n)].ravel(), r[n]), n
-    t, sig, units = read_mat(r.folder / "signals.mat")
-    assert np.array_equal(t, r.time) and units == r.units and sig.keys() == set(r.names)
+    assert np.array_equal(m["time"].ravel(), r.time)
 
     back = camless_fmu.load_result(r.folder)
     assert back.names == r.names and back.units == r.units and back.metrics == r.metrics

@@ -23,8 +23,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["SCHEMES", "Result", "write_result", "read_result", "new_result_folder", "Checkpoint", "CoSimulationError",
-           "AlgebraicLoopError", "MasterError", "STATUS", "write_csv", "read_csv", "write_mat", "read_mat",
-           "mat_name"]
+           "AlgebraicLoopError", "MasterError", "STATUS", "write_csv", "write_mat", "mat_name"]
 
 #: the communication schemes of the master
 SCHEMES = ("jacobi", "gauss-seidel")
@@ -112,19 +111,6 @@ def write_csv(path, res: Result) -> Path:
     return Path(path)
 
 
-def read_csv(path) -> tuple[np.ndarray, dict, dict]:
-    """``(time, signals, units)`` of a CSV of :func:`write_csv` (a file with one header line,
-    without units, reads too: ``units`` is then empty)."""
-    with open(path, encoding="utf-8") as f:
-        names = [n.strip().strip('"') for n in f.readline().rstrip("\n").split(",")]
-        second = f.readline().rstrip("\n")
-    has_units = second.startswith('"')
-    units = dict(zip(names, (u.strip().strip('"') for u in second.split(",")))) if has_units else {}
-    data = np.loadtxt(path, delimiter=",", skiprows=2 if has_units else 1, ndmin=2)
-    data = data.reshape(-1, len(names))
-    return data[:, 0], {n: data[:, i] for i, n in enumerate(names) if i}, {k: v for k, v in units.items() if k != "time"}
-
-
 def mat_name(name: str) -> str:
     """The MATLAB variable name of a signal: every character not a letter, digit or ``_``
     becomes ``_`` (``hydraulic.x_v`` -> ``hydraulic_x_v``), 63 characters at most."""
@@ -150,17 +136,6 @@ def write_mat(path, res: Result) -> Path:
     savemat(path, dict(data, names=cell(names), variables=cell(variables), units=cell(units)),
             format="5", long_field_names=True, do_compression=True, oned_as="column")
     return Path(path)
-
-
-def read_mat(path) -> tuple[np.ndarray, dict, dict]:
-    """``(time, signals, units)`` of a file of :func:`write_mat`, by the simulation's names."""
-    from scipy.io import loadmat
-
-    m = loadmat(path)
-    text = lambda c: [str(x[0][0]) if x[0].size else "" for x in c]  # noqa: E731 - a cell array's strings
-    names, variables, units = text(m["names"]), text(m["variables"]), text(m["units"])
-    signals = {n: m[v].ravel() for n, v in zip(names[1:], variables[1:])}
-    return m["time"].ravel(), signals, dict(zip(names[1:], units[1:]))
 
 
 def write_result(folder, res: Result, meta: dict) -> Path:
