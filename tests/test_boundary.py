@@ -233,3 +233,10 @@ def test_validate_names_a_scenario_it_cannot_find(capsys):
     assert main(["validate", "exhaust-9000rpm"]) == 1
     out = capsys.readouterr().out
     assert out.startswith("exhaust-9000rpm: no scenario 'exhaust-9000rpm' (looked for") and out.count("\n") == 1, out
+
+
+def test_the_band_of_an_import_check_is_checked_before_the_kit(tmp_path, capsys):
+    assert main(["check-import", "PiezoElectrical", str(tmp_path / "mine.csv"), "--kits", str(tmp_path),
+                 "--tolerance", "-1"]) == 1
+    err = capsys.readouterr().err
+    assert err == "camless-fmu check-import: error: tolerance = -1 is outside its range (0, 1] (no unit)\n", err

@@ -195,8 +195,13 @@ class SignalCheck:
 
 
 def check_import(model: str, result, kits="kits", rel_tol: float = 1e-3, dx: int = 1) -> list[SignalCheck]:
-    """Compare a result (a CSV path or a structured array, time first) with the kit's reference."""
+    """Compare a result (a CSV path or a structured array, time first) with the kit's reference,
+    within a band of ``rel_tol`` of each signal's range (in (0, 1])."""
     import warnings
+
+    from camless_fmu.studies.checks import Declaration, check_value
+
+    rel_tol = check_value(Declaration("tolerance", "Real", "", 0.0, 1.0, lo_open=True), rel_tol)
 
     with warnings.catch_warnings():     # fmpy imports its filters from a deprecated scipy namespace
         warnings.simplefilter("ignore", DeprecationWarning)
