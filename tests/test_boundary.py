@@ -240,3 +240,21 @@ def test_the_band_of_an_import_check_is_checked_before_the_kit(tmp_path, capsys)
                  "--tolerance", "-1"]) == 1
     err = capsys.readouterr().err
     assert err == "camless-fmu check-import: error: tolerance = -1 is outside its range (0, 1] (no unit)\n", err
+
+
+def test_numpy_scalars_are_numbers_and_booleans(fmu_dir):
+    """A value from a numpy array (a loop over ``np.arange``, a grid) is checked as the number or
+    the Boolean it is, and comes back as the plain Python value the FMU takes."""
+    import numpy as np
+
+    from camless_fmu.studies.checks import Declaration, check_value
+
+    v = camless_fmu.validate_scenario("exhaust-8000rpm", {"lift.rpm": np.arange(6000, 8001, 1000)[1],
+                                                           "piezo.start_charged": np.bool_(False),
+                                                           "piezo.hysteresis_model": np.int64(1)}, fmu_dir=fmu_dir)
+    assert v["changes"]["lift.rpm"] == 7000.0 and type(v["changes"]["lift.rpm"]) is float
+    assert v["name"].startswith("exhaust-7000rpm")
+    with pytest.raises(camless_fmu.InputError, match=r"^lift\.rpm = -5 1/min is outside its range \[1, 20000\] 1/min$"):
+        camless_fmu.validate_scenario("exhaust-8000rpm", {"lift.rpm": np.float32(-5)}, fmu_dir=fmu_dir)
+    assert check_value(Declaration("b", "Boolean"), np.bool_(True)) is True
+    assert check_value(Declaration("n", "Integer", "", 0, 3), np.int32(2)) == 2

@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 from dataclasses import dataclass, fields
+
+import numpy as np
 
 __all__ = ["InputError", "Declaration", "declaration_of_field", "declarations", "check_value",
            "split_key", "check_parameters", "check_stop_time", "shown"]
@@ -107,9 +110,13 @@ def declarations(component: str, ports: dict) -> dict:
     return out
 
 
+def _is_bool(value) -> bool:
+    return isinstance(value, (bool, np.bool_))
+
+
 def shown(value) -> str:
     """A value as the messages write it: ``-5``, ``1e+09``, ``true``, ``'fast'``."""
-    if isinstance(value, bool):
+    if _is_bool(value):
         return "true" if value else "false"
     if isinstance(value, str):
         try:
@@ -117,8 +124,8 @@ def shown(value) -> str:
             return value.strip()            # a number as the user typed it
         except ValueError:
             return repr(value)
-    if isinstance(value, float):
-        return f"{value:.12g}"
+    if isinstance(value, numbers.Real) and not isinstance(value, numbers.Integral):
+        return f"{float(value):.12g}"
     return str(value)
 
 
@@ -127,16 +134,17 @@ def _refuse(d: Declaration, value, problem: str):
 
 
 def check_value(d: Declaration, value):
-    """``value`` as the FMU takes it (``float``, ``int``, ``bool`` or ``str``), from a number, a
-    Boolean or the text a user typed; :class:`InputError` for anything outside ``d``."""
+    """``value`` as the FMU takes it (``float``, ``int``, ``bool`` or ``str``), from a number (a
+    numpy scalar too), a Boolean or the text a user typed; :class:`InputError` for anything
+    outside ``d``."""
     if d.type == "String":
         if not isinstance(value, str):
             _refuse(d, value, "is not text")
         return value
     if d.type == "Boolean":
-        if isinstance(value, bool):
-            return value
-        if isinstance(value, int) and value in (0, 1):
+        if _is_bool(value):
+            return bool(value)
+        if isinstance(value, numbers.Integral) and value in (0, 1):
             return bool(value)
         if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0"):
             return value.strip().lower() in ("true", "1")
@@ -154,14 +162,14 @@ def check_value(d: Declaration, value):
 
 
 def _as_number(d: Declaration, value) -> float:
-    if isinstance(value, bool):
+    if _is_bool(value):
         _refuse(d, value, "is not a number")
     if isinstance(value, str):
         try:
             x = float(value.strip())
         except ValueError:
             _refuse(d, value, "is not a number")
-    elif isinstance(value, (int, float)):
+    elif isinstance(value, numbers.Real):
         x = float(value)
     else:
         _refuse(d, value, "is not a number")
