@@ -128,6 +128,17 @@ def test_the_result_files_round_trip_with_every_signal_and_its_unit(fmu_dir, tmp
         r["hydraulic.xv"]
 
 
+def test_a_run_that_ends_during_the_event_gives_no_landing(fmu_dir):
+    """A quarter of a cycle at 8000 rpm stops in the middle of the lift: the summary says so
+    instead of a seating velocity of 0."""
+    r = camless_fmu.simulate_scenario("exhaust-8000rpm", fmu_dir=fmu_dir, cycles=0.25)
+    assert r["lift.x_v_ref"][-1] > 0.0
+    (position,) = [ln for ln in r.summary().splitlines() if ln.startswith("position")]
+    assert position.endswith("; the run ends before the valve lands") and "seating" not in position, position
+    full = camless_fmu.simulate_scenario("exhaust-8000rpm", fmu_dir=fmu_dir)
+    assert f"seating velocity {full.metrics['seating_velocity']:.3f} m/s" in full.summary()
+
+
 def test_a_folder_that_holds_no_result_is_named(tmp_path, capsys):
     from camless_fmu.cli import main
 

@@ -156,8 +156,12 @@ class SimulationResult:
         lines = [f"scenario   {self.scenario} ({self.status}, {meta.get('steps_done', len(self.time) - 1)} steps of "
                  f"{step * 1e6:g} µs, {scheme}, {meta.get('wall_time', 0.0):.2f} s wall{based})"]
         if "max_position_error" in m:
-            landing = (f"seating velocity {m['seating_velocity']:.3f} m/s" if m.get("landed", True)
-                       else f"not landed (residual lift {m['residual_lift'] * 1e6:.1f} µm)")
+            if not m.get("landed", True):
+                landing = f"not landed (residual lift {m['residual_lift'] * 1e6:.1f} µm)"
+            elif "lift.x_v_ref" in self and len(self.time) and self["lift.x_v_ref"][-1] > 0.0:
+                landing = "the run ends before the valve lands"     # no seating velocity to give
+            else:
+                landing = f"seating velocity {m['seating_velocity']:.3f} m/s"
             lines.append(f"position   max error {m['max_position_error'] * 1e6:.1f} µm = "
                          f"{100 * m['max_position_error_rel']:.2f} % of the lift "
                          f"({100 * m['max_position_error_in_flight_rel']:.2f} % while the reference is above 2 % "
