@@ -23,8 +23,7 @@ import pytest
 import camless_fmu
 from camless_fmu.cli import main
 
-#: where the lift profile's range comes from: its model description (one place for the test's
-#: expectations as well)
+#: the unit and range of the lift profile's speed as its model description declares them
 RPM = ("1/min", "[1, 20000] 1/min")
 
 

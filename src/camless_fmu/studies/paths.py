@@ -15,10 +15,9 @@ from pathlib import Path
 
 __all__ = ["default_fmu_dir", "CHECKOUT"]
 
+_ROOT = Path(__file__).resolve().parents[3]
 #: the checkout the package runs from, or None (an installed wheel)
-CHECKOUT = (Path(__file__).resolve().parents[3]
-            if (Path(__file__).resolve().parents[3] / "pyproject.toml").is_file()
-            and (Path(__file__).resolve().parents[3] / "fmus").is_dir() else None)
+CHECKOUT = _ROOT if (_ROOT / "pyproject.toml").is_file() and (_ROOT / "fmus").is_dir() else None
 
 
 def default_fmu_dir() -> Path:
