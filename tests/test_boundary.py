@@ -257,3 +257,17 @@ def test_numpy_scalars_are_numbers_and_booleans(fmu_dir):
         camless_fmu.validate_scenario("exhaust-8000rpm", {"lift.rpm": np.float32(-5)}, fmu_dir=fmu_dir)
     assert check_value(Declaration("b", "Boolean"), np.bool_(True)) is True
     assert check_value(Declaration("n", "Integer", "", 0, 3), np.int32(2)) == 2
+
+
+def test_the_tables_ranges_are_those_the_fmus_declare(fmu_dir):
+    """The units and ranges the table expects, read from the model descriptions with fmpy alone
+    (the lower end of p_S is open: the parameter record says so, FMI 2.0 cannot)."""
+    from fmpy import read_model_description
+
+    def declared(model, name):
+        v = next(v for v in read_model_description(str(fmu_dir / f"{model}.fmu")).modelVariables if v.name == name)
+        return v.unit, f"{float(v.min):g}, {float(v.max):g}] {v.unit}"
+
+    assert declared("ValveLiftProfile", "rpm") == (RPM[0], RPM[1][1:])
+    p_S = next(c for c in CASES if c.key == "hydraulic.p_S")
+    assert declared("HydraulicValvePlant", "p_S") == (p_S.unit, p_S.range[1:])
