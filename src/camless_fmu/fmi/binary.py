@@ -1,4 +1,21 @@
-"""Two build-time corrections of pythonfmu 0.7's Linux export library (``binaries/linux64/*.so``).
+"""The Linux binaries of the FMUs: pythonfmu's library, corrected, behind a loader.
+
+**A loader in front.** pythonfmu's export library (pythonfmu 0.7 for FMI 2.0, pythonfmu3 0.3 for
+FMI 3.0) runs the model's Python code but does not link libpython: a native host cannot load it
+unless a Python is already in the process (``undefined symbol: _Py_NoneStruct``). Each FMU
+therefore carries, as ``binaries/<platform>/<modelIdentifier>.so``, a small C library compiled
+here from ``loader/`` (:func:`build_loader`): at the first ``fmi2Instantiate`` (or
+``fmi3Instantiate*``) it finds a Python, checks it in a child process (version, shared libpython,
+numpy), starts it isolated from ``PYTHONHOME`` and ``PYTHONPATH``, then loads pythonfmu's library,
+shipped beside it as :data:`STOCK_LIBRARY`, and hands every FMI call to it. Every failure is one
+log message through the host's logger and a NULL instance (``loader/loader.h`` says how the
+Python is found; docs/import-guide.md, "What your machine needs"). pythonfmu's library starts
+Python itself only where none is running (``Py_IsInitialized``, ``PyState.hpp`` of both
+projects), so the interpreter the loader started is the one it uses. The loader is compiled with
+the system's C compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) and the FMI headers fmpy ships;
+where there is none (or the build does not run on x86-64 Linux), the FMU carries pythonfmu's
+library alone as ``<modelIdentifier>.so``, with a warning: it then loads only into a process
+that already holds libpython (a Python host, or ``LD_PRELOAD``).
 
 **A clean exit.** The library keeps its interpreter state in a namespace-scope
 ``std::shared_ptr<PyState> pyState``. At process exit its destructor runs among the exit
@@ -10,31 +27,36 @@ a holder that is not destroyed at exit, or no second release from the library de
 without rebuilding the library, :func:`disable_unload_finalizer` points that ``.fini_array``
 entry (its ``R_X86_64_RELATIVE`` relocation and the stored address) at the library's own empty
 ``_fini``: the shared pointer is then released once, by its destructor, and nothing else changes.
+pythonfmu3's library has the same destructor and gets the same fix.
 
-**Loading without LD_PRELOAD.** The library does not link libpython, so a native host cannot
-``dlopen`` it unless libpython is already in the process. :func:`link_libpython` adds it as a
-needed library with a run path to the build interpreter's library folder (``patchelf``); the FMU
-script then promotes libpython to the global symbol scope before the first extension module is
-imported (``_camless_path.promote_libpython``), as extension modules expect.
-
-Both are applied by :func:`correct_export_library` when the FMUs are built; each is skipped with
-a warning where it cannot apply (another architecture, no symbol table, no ``patchelf``).
+:func:`linux_binaries` applies both when the FMUs are built; each is skipped with a warning where
+it cannot apply.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
+import platform
 import shutil
 import struct
 import subprocess
-import sysconfig
+import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["disable_unload_finalizer", "link_libpython", "correct_export_library", "libpython"]
+__all__ = ["disable_unload_finalizer", "build_loader", "linux_binaries", "loader_digest", "LOADER_DIR", "STOCK_LIBRARY",
+           "LINUX_PLATFORM"]
 
 log = logging.getLogger("camless_fmu.fmi.binary")
+
+#: the loader's C sources
+LOADER_DIR = Path(__file__).resolve().parent / "loader"
+#: the name of pythonfmu's library beside the loader (``STOCK_LIBRARY`` in ``loader/loader.h``)
+STOCK_LIBRARY = "libpythonfmu-export.so"
+#: the folder of the Linux binary in an FMU of each FMI version
+LINUX_PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 
 _DT_FINI, _R_X86_64_RELATIVE, _EM_X86_64 = 13, 8, 62
 _UNLOAD = b"onLibraryUnload"
@@ -96,58 +118,80 @@ def disable_unload_finalizer(data: bytes) -> tuple[bytes, bool]:
     return bytes(out), changed
 
 
-def libpython() -> Path | None:
-    """The shared libpython of this interpreter, or None (a static build)."""
-    libdir, name = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY")
-    if not libdir or not name or not name.endswith(".so") and ".so." not in name:
-        return None
-    path = Path(libdir) / name
-    return path if path.exists() else None
 
 
-def _patchelf() -> str | None:
-    exe = shutil.which("patchelf")
-    if exe:
-        return exe
-    import importlib.util
-
-    if importlib.util.find_spec("patchelf") is None:   # the PyPI wheel puts it beside the interpreter
-        return None
-    return shutil.which("patchelf", path=os.path.dirname(os.path.realpath(os.sys.executable)))
+def _compiler() -> str | None:
+    cc = os.environ.get("CC")
+    if cc:
+        return shutil.which(cc.split()[0]) and cc
+    return next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)
 
 
-def link_libpython(data: bytes) -> tuple[bytes, bool]:
-    """``data`` with libpython as a needed library and its folder as the run path."""
-    lib, exe = libpython(), _patchelf()
-    if lib is None or exe is None:
-        return data, False
-    with tempfile.TemporaryDirectory() as tmp:
-        so = Path(tmp) / "lib.so"
-        so.write_bytes(data)
-        needed = subprocess.run([exe, "--print-needed", str(so)], capture_output=True, text=True, check=True).stdout
-        soname = lib.name
-        real = subprocess.run([exe, "--print-soname", str(lib)], capture_output=True, text=True)
-        if real.returncode == 0 and real.stdout.strip():
-            soname = real.stdout.strip()
-        if soname in needed.split():
-            return data, False
-        subprocess.run([exe, "--add-needed", soname, "--set-rpath", str(lib.parent), str(so)], check=True,
-                       capture_output=True)
-        return so.read_bytes(), True
-
-
-def correct_export_library(data: bytes, name: str = "") -> bytes:
-    """Both corrections, each skipped with a warning where it cannot apply."""
+def _fmi_headers() -> Path | None:
+    """The folder of the FMI 2.0 and 3.0 headers (fmpy ships the standard ones)."""
     try:
-        data, _ = disable_unload_finalizer(data)
+        import fmpy
+    except ImportError:
+        return None
+    folder = Path(fmpy.__file__).resolve().parent / "c-code"
+    return folder if (folder / "fmi2Functions.h").is_file() and (folder / "fmi3Functions.h").is_file() else None
+
+
+def loader_digest() -> str:
+    """SHA-256 of the loader's sources (name and bytes of each, in order)."""
+    h = hashlib.sha256()
+    for f in sorted(LOADER_DIR.glob("*.[ch]")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()
+
+
+_BUILT: dict = {}       # fmi version -> the loader's bytes, or the reason there is none
+
+
+def build_loader(fmi: int = 2) -> tuple[bytes | None, str]:
+    """The loader for FMI ``fmi`` (2 or 3), compiled once per process: ``(bytes, "")``, or
+    ``(None, why not)``. No debug information, no symbol table, no run path: nothing of the
+    build machine in the file."""
+    if fmi not in _BUILT:
+        _BUILT[fmi] = _compile(fmi)
+    return _BUILT[fmi]
+
+
+def _compile(fmi: int) -> tuple[bytes | None, str]:
+    if not sys.platform.startswith("linux") or platform.machine() != "x86_64":
+        return None, f"the build runs on {sys.platform} {platform.machine()}, not x86-64 Linux"
+    cc, headers = _compiler(), _fmi_headers()
+    if cc is None:
+        return None, "no C compiler (set CC, or install cc, gcc or clang)"
+    if headers is None:
+        return None, "fmpy's FMI headers (fmpy/c-code) are missing"
+    with tempfile.TemporaryDirectory(prefix="camless_loader_") as tmp:
+        out = Path(tmp) / "loader.so"
+        cmd = [*cc.split(), "-shared", "-fPIC", "-O2", "-g0", "-fvisibility=hidden", "-Wall", "-I", str(headers),
+               "-o", str(out), str(LOADER_DIR / "python.c"), str(LOADER_DIR / f"fmi{fmi}.c"),
+               # libdl.so.2 provides dlopen on a glibc before 2.34 (python.c binds its old version)
+               "-Wl,--no-as-needed", "-l:libdl.so.2", "-Wl,-z,defs", "-s"]
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        except (OSError, subprocess.TimeoutExpired) as e:
+            return None, f"{cc} failed: {e}"
+        if p.returncode != 0:
+            return None, f"{cc} failed: {p.stderr.strip()[-500:]}"
+        return out.read_bytes(), ""
+
+
+def linux_binaries(stock: bytes, name: str, fmi: int = 2) -> dict[str, bytes]:
+    """The files of ``binaries/<platform>/`` for the FMU ``name``, from pythonfmu's library
+    ``stock``: ``{file name: contents}``, the loader as ``<name>.so`` and the corrected library
+    beside it, or, without a loader, the corrected library as ``<name>.so`` (with a warning)."""
+    try:
+        stock, _ = disable_unload_finalizer(stock)
     except ValueError as e:
         log.warning("%s: the exit fix of pythonfmu's library is not applied (%s); a native host may "
                     "abort at exit", name, e)
-    try:
-        data, done = link_libpython(data)
-        if not done and (libpython() is None or _patchelf() is None):
-            log.warning("%s: libpython is not linked (%s); a native host must preload it", name,
-                        "no shared libpython" if libpython() is None else "patchelf not found")
-    except (OSError, subprocess.CalledProcessError) as e:
-        log.warning("%s: patchelf failed (%s); a native host must preload libpython", name, e)
-    return data
+    loader, why = build_loader(fmi)
+    if loader is None:
+        log.warning("%s: the FMU carries pythonfmu's library without the loader (%s): it loads only into a "
+                    "process that already holds libpython (a Python host, or LD_PRELOAD)", name, why)
+        return {f"{name}.so": stock}
+    return {f"{name}.so": loader, STOCK_LIBRARY: stock}

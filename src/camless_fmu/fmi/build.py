@@ -8,15 +8,15 @@ imports of ``camless_fmu``: the package's ``__init__``, the FMI layer it runs on
 physics it steps (its core, the parameter records, the exact flows). :func:`runtime_files` finds that set by walking the
 ``camless_fmu`` imports of the script, statically, so the build, the staleness check of the
 runner and the archive test all use the same list. The FMU then runs without the source tree
-(it needs a Python of the same version with numpy, as every pythonfmu FMU needs its
-interpreter).
+(it needs a Python 3.10 to 3.13 with numpy; its Linux binary finds one, ``camless_fmu.fmi.binary``).
 
-Beside those files the FMU's package carries two records (:func:`build_records`): the build name
-of the package it came from (``camless_fmu.__version__``, which names its model description, its
-GUID and every run's metadata), and the manifest entries of the compiled modules it carries
-(``camless_fmu._compiled``). A compiled module whose source changed since it was compiled is
-never shipped: if the package has one, the FMUs carry the ``.py`` modules alone, with a warning
-saying how to rebuild.
+Beside those files the FMU's package carries three records (:func:`build_records`): the build
+name of the package it came from (``camless_fmu.__version__``, which names its model description,
+its GUID and every run's metadata), the manifest entries of the compiled modules it carries
+(``camless_fmu._compiled``), and the digest of the sources of its loader (:data:`LOADER_RECORD`,
+so that an FMU built before the loader changed counts as stale). A compiled module whose source
+changed since it was compiled is never shipped: if the package has one, the FMUs carry the
+``.py`` modules alone, with a warning saying how to rebuild.
 """
 
 from __future__ import annotations
@@ -41,6 +41,8 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 #: shipped at the top of every FMU's resources, beside its script
 PATH_HELPER = PACKAGE_DIR / "fmi" / "scripts" / "_camless_path.py"
 DEFAULT_FMU_DIR = Path("fmus")
+#: the record of the loader's sources in the FMU's package (``camless_fmu.fmi.binary``)
+LOADER_RECORD = "_loader_sources.txt"
 
 log = logging.getLogger("camless_fmu.fmi.build")
 
@@ -188,9 +190,12 @@ def stale_extensions() -> list:
 
 def build_records(model_name: str, fmi: int = 2, files: dict | None = None) -> dict[str, bytes]:
     """Archive name under ``resources/`` -> contents, for the records the build writes into the
-    FMU's package: its build name, and the manifest entries of the compiled modules it carries
-    (of ``files``, default :func:`runtime_files`)."""
-    out = {f"camless_fmu/{_version.RECORD}": (__version__ + "\n").encode()}
+    FMU's package: its build name, the manifest entries of the compiled modules it carries
+    (of ``files``, default :func:`runtime_files`) and the digest of its loader's sources."""
+    from camless_fmu.fmi.binary import loader_digest
+
+    out = {f"camless_fmu/{_version.RECORD}": (__version__ + "\n").encode(),
+           f"camless_fmu/{LOADER_RECORD}": f"{loader_digest()}  camless_fmu/fmi/loader\n".encode()}
     modules = {}
     manifest = _compiled.read_manifest(PACKAGE_DIR)
     for arc, f in (files if files is not None else runtime_files(model_name, fmi)).items():
@@ -204,20 +209,23 @@ def build_records(model_name: str, fmi: int = 2, files: dict | None = None) -> d
     return out
 
 
-def _correct_linux_binary(fmu: Path, name: str) -> None:
-    """Rewrite the archive with pythonfmu's Linux library corrected (``camless_fmu.fmi.binary``)."""
-    import zipfile
+def _install_loader(fmu: Path, name: str, fmi: int) -> None:
+    """Rewrite the archive with pythonfmu's Linux library corrected and the loader in front of it
+    (``camless_fmu.fmi.binary``)."""
+    from camless_fmu.fmi.binary import LINUX_PLATFORM, linux_binaries
 
-    from camless_fmu.fmi.binary import correct_export_library
-
-    member = f"binaries/linux64/{name}.so"
+    folder = f"binaries/{LINUX_PLATFORM[fmi]}/"
+    member = f"{folder}{name}.so"
     tmp = fmu.with_suffix(".tmp")
     with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
-            data = zin.read(item)
             if item.filename == member:
-                data = correct_export_library(data, name)
-            zout.writestr(item, data)
+                for file, data in linux_binaries(zin.read(item), name, fmi).items():
+                    info = zipfile.ZipInfo(folder + file, item.date_time)
+                    info.external_attr, info.compress_type = item.external_attr, zipfile.ZIP_DEFLATED
+                    zout.writestr(info, data)
+            else:
+                zout.writestr(item, zin.read(item))
     tmp.replace(fmu)
 
 
@@ -254,8 +262,7 @@ def build_fmus(dest: str | Path = DEFAULT_FMU_DIR, names=None, quiet: bool = Tru
             finally:   # pythonfmu 0.7 leaves the script's folder on sys.path; it is about to go
                 while str(folder) in sys.path:
                     sys.path.remove(str(folder))
-            if fmi == 2:
-                _correct_linux_binary(fmu, name)
+            _install_loader(fmu, name, fmi)
             out.append(fmu)
     return out
 
