@@ -32,13 +32,14 @@ if _compiled.pure_requested():
 elif _stale := _compiled.stale():
     import warnings
 
-    warnings.warn(f"camless_fmu: compiled from other sources than the .py beside them: {', '.join(_stale)}; "
-                  f"every camless_fmu module is loaded from its .py (the same results, slower) until the "
-                  f"extensions are rebuilt: {_compiled.REBUILD} (in the checkout)", RuntimeWarning, stacklevel=2)
-    _compiled.install_pure_finder()
+    _why = (f"compiled from other sources than the .py beside them: {', '.join(_stale)}; every camless_fmu "
+            f"module is loaded from its .py (the same results, slower) until the extensions are rebuilt: "
+            f"{_compiled.REBUILD} (in the checkout)")
+    warnings.warn(f"camless_fmu: {_why}", RuntimeWarning, stacklevel=2)
+    _compiled.install_pure_finder(_why)
 elif (_why := _compiled.unloadable()) is not None:
     import warnings
 
-    warnings.warn(f"camless_fmu: a compiled module cannot be loaded ({_why}); the Python modules are used",
-                  RuntimeWarning, stacklevel=2)
-    _compiled.install_pure_finder()
+    _why = f"a compiled module cannot be loaded ({_why}); the Python modules are used"
+    warnings.warn(f"camless_fmu: {_why}", RuntimeWarning, stacklevel=2)
+    _compiled.install_pure_finder(_why)

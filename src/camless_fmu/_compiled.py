@@ -26,8 +26,15 @@ file present is compared with its sources; if one differs, or is not in the mani
 ``camless_fmu`` module is loaded from its ``.py`` (compiled modules declare each other's types,
 so they are used all together or not at all), with one warning naming the stale modules and
 the command that rebuilds them. An FMU carries the manifest's entries of its extensions and no
-``.pxd``; there the ``.py`` is compared. ``camless-fmu build`` never ships a stale extension
-(:mod:`camless_fmu.fmi.build`).
+``.pxd``; there the ``.py`` is compared, and the extension file itself (its SHA-256, recorded by
+the FMU build): an extension from another build counts as stale. ``camless-fmu build`` never
+ships a stale extension (:mod:`camless_fmu.fmi.build`).
+
+**All or none.** A set of extensions with one missing (an FMU with a file taken out) cannot be
+imported: the others were compiled against its types. :func:`unloadable` names the missing one
+and every module is loaded from its ``.py``. Where no extension matches the interpreter (another
+Python version) the ``.py`` modules run without a word, as intended. Why the ``.py`` modules run
+instead of the extensions is kept in :data:`FALLBACK`, which an FMU logs at instantiation.
 """
 
 from __future__ import annotations
@@ -41,14 +48,17 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["COMPILED_MODULES", "MANIFEST", "REBUILD", "beside_source", "compiled_modules", "pure_requested",
-           "install_pure_finder", "unloadable", "source_hashes", "read_manifest", "write_manifest", "stale"]
+__all__ = ["COMPILED_MODULES", "MANIFEST", "REBUILD", "FALLBACK", "beside_source", "compiled_modules",
+           "pure_requested", "install_pure_finder", "unloadable", "source_hashes", "file_hash", "read_manifest",
+           "write_manifest", "stale"]
 
 ROOT = Path(__file__).resolve().parent
 #: the file beside ``__init__.py`` that records the sources each extension was compiled from
 MANIFEST = "_compiled.json"
 #: what rebuilds the extensions of an editable install (from the checkout)
 REBUILD = "pip install -e ."
+#: why the ``.py`` modules run instead of the extensions beside them (None: they do not, or on request)
+FALLBACK: str | None = None
 
 
 def beside_source(suffixes, root: Path = ROOT) -> dict:
@@ -91,24 +101,41 @@ class _SourceOnlyFinder(importlib.abc.MetaPathFinder):
         return None
 
 
-def install_pure_finder() -> None:
-    """Make every later import of a ``camless_fmu`` submodule load its ``.py``."""
+def install_pure_finder(reason: str | None = None) -> None:
+    """Make every later import of a ``camless_fmu`` submodule load its ``.py``; ``reason``: why,
+    where the extensions were not turned off on request (:data:`FALLBACK`)."""
+    global FALLBACK
+    if reason is not None:
+        FALLBACK = reason
     if not any(isinstance(f, _SourceOnlyFinder) for f in sys.meta_path):
         sys.meta_path.insert(0, _SourceOnlyFinder())
 
 
-def unloadable() -> str | None:
+def unloadable(root: Path = ROOT) -> str | None:
     """Why a compiled module beside its ``.py`` cannot be loaded here (the first one), or None.
 
-    Each extension file of this interpreter's tag is opened with the dynamic loader, which
-    resolves its C library symbols: what importing it would do first. The walk finds the
-    extension files present (in an FMU, those of the modules it ships)."""
-    for f in beside_source(importlib.machinery.EXTENSION_SUFFIXES).values():
+    A module of the manifest that has its ``.py`` but no extension of this interpreter's tag,
+    while others have one, makes the set partial. Then each extension file of this tag is opened
+    with the dynamic loader, which resolves its C library symbols: what importing it would do
+    first. The walk finds the extension files present (in an FMU, those of the modules it ships)."""
+    present = beside_source(importlib.machinery.EXTENSION_SUFFIXES, root)
+    if present:
+        sources = beside_source([".py"], root)
+        missing = [m for m in read_manifest(root) if m in sources and m not in present]
+        if missing:
+            return (f"{', '.join(missing)}: no compiled module for this interpreter beside the .py, while the "
+                    f"other compiled modules have theirs (a partial set)")
+    for f in present.values():
         try:
             ctypes.CDLL(str(f))
         except OSError as e:
             return f"{f.name}: {e}"
     return None
+
+
+def file_hash(path: Path) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def source_hashes(source: Path) -> dict:
@@ -139,13 +166,16 @@ def write_manifest(root: Path, modules: dict) -> Path:
 
 def stale(root: Path = ROOT) -> list:
     """The modules below ``root`` whose extension file was compiled from other sources than the
-    ``.py`` (and ``.pxd``, where there is one) beside it, or is not in the manifest. Sorted."""
+    ``.py`` (and ``.pxd``, where there is one) beside it, is not in the manifest, or is not the
+    file the manifest records (``"so"``, in an FMU). Sorted."""
     manifest = read_manifest(root)
     out = []
     for name, ext in beside_source(importlib.machinery.EXTENSION_SUFFIXES, root).items():
         built = manifest.get(name)
         now = source_hashes(ext.with_name(ext.name.split(".", 1)[0] + ".py"))
         if built is None or any(built.get(kind) != digest for kind, digest in now.items()):
+            out.append(name)
+        elif "so" in built and built["so"] != file_hash(ext):
             out.append(name)
     return out
 

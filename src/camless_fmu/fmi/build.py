@@ -202,7 +202,7 @@ def build_records(model_name: str, fmi: int = 2, files: dict | None = None) -> d
         if not arc.endswith(".py"):
             rel = f.relative_to(PACKAGE_DIR).parts
             name = ".".join(("camless_fmu", *rel[:-1], f.name.split(".", 1)[0]))
-            modules[name] = {"py": manifest[name]["py"]}
+            modules[name] = {"py": manifest[name]["py"], "so": _compiled.file_hash(f)}
     if modules:
         out[f"camless_fmu/{_compiled.MANIFEST}"] = (json.dumps({"modules": dict(sorted(modules.items()))},
                                                                indent=1) + "\n").encode()

@@ -50,6 +50,9 @@ class CamlessSlave(SpecSlaveCore, Fmi2Slave):
     def _log_error(self, msg: str) -> None:
         self.log(msg, Fmi2Status.error, "logStatusError")
 
+    def _log_warning(self, msg: str) -> None:
+        self.log(msg, Fmi2Status.warning, "logStatusWarning")
+
     get_real = SpecSlaveCore._get_floats
 
     def get_integer(self, vrs):

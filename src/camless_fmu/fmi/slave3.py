@@ -39,6 +39,9 @@ class CamlessSlave3(SpecSlaveCore, Fmi3Slave):
     def _log_error(self, msg: str) -> None:
         self.log(msg, Fmi3Status.error, "logStatusError")
 
+    def _log_warning(self, msg: str) -> None:
+        self.log(msg, Fmi3Status.warning, "logStatusWarning")
+
     def get_float64(self, vrs):
         if self._time_vr in vrs:
             return [self._time if vr == self._time_vr else self._get_floats([vr])[0] for vr in vrs]

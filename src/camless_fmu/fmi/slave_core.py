@@ -19,7 +19,7 @@ from math import isfinite
 from pathlib import Path
 from xml.etree import ElementTree
 
-from camless_fmu import __version__
+from camless_fmu import __version__, _compiled
 from camless_fmu.fmi.model_description import model_guid
 from camless_fmu.fmi.spec import FmuSpec
 from camless_fmu.physics.params import ParameterError
@@ -55,7 +55,7 @@ class SpecSlaveCore:
     """The FMI-version-independent part of a slave driven by the class attribute ``spec``.
 
     A subclass adds the pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) base class, the value
-    access under that version's names, the model description and ``_log_error``.
+    access under that version's names, the model description, ``_log_error`` and ``_log_warning``.
     """
 
     spec: FmuSpec = None
@@ -99,6 +99,8 @@ class SpecSlaveCore:
         self._init_dirty = True
         self.vars.clear()
         self._check_model_description(kwargs.get("resources"))
+        if _compiled.FALLBACK:      # the .py modules run where the compiled ones were shipped: say why
+            self._log_warning(f"{spec.model_name}: {_compiled.FALLBACK} (an FMU: rebuild it, camless-fmu build)")
 
     def _check_model_description(self, resources):
         """Refuse to run when the code loaded in this process is not the build of this FMU.
