@@ -75,8 +75,12 @@ def scratch_package(tmp_path, edits=()):
     import camless_fmu
 
     dest = Path(tmp_path) / "scratch"
-    shutil.copytree(Path(camless_fmu.__file__).parent, dest / "camless_fmu",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.c", "*.html"))
+    generated = shutil.ignore_patterns("__pycache__", "*.c", "*.html")    # Cython's C files, not the loader's
+
+    def ignore(folder, names):
+        return set() if Path(folder).name == "loader" else generated(folder, names)
+
+    shutil.copytree(Path(camless_fmu.__file__).parent, dest / "camless_fmu", ignore=ignore)
     for rel, old, new in edits:
         f = dest / "camless_fmu" / rel
         text = f.read_text()

@@ -155,13 +155,21 @@ def hosted_master(scheme, order, changes):
     return Master(slaves, conns, step=20e-6, scheme=scheme, order=order, parameters=params), models
 
 
+#: the signals of a hosted case
+HOSTED_SIGNALS = ["hydraulic.x_v", "lift.x_v_ref", "controller.V_in", "servo.x_p", "hydraulic.p", "hydraulic.v_seat"]
+
+
 def hosted_figures(scheme, order, changes) -> dict:
     master, _ = hosted_master(scheme, order, changes)
-    rec = ["hydraulic.x_v", "lift.x_v_ref", "controller.V_in", "servo.x_p", "hydraulic.p", "hydraulic.v_seat"]
-    r = master.run(0.015, record=rec)
-    s = r.signals
-    idx = np.linspace(0, len(r.time) - 1, 40).astype(int)
-    out = {k.split(".")[1]: [float(s[k][i]) for i in idx] for k in rec}
+    return signal_figures(master.run(0.015, record=HOSTED_SIGNALS).signals)
+
+
+def signal_figures(s: dict) -> dict:
+    """The figures of a hosted case from its recorded signals (:data:`HOSTED_SIGNALS`, every
+    communication point of 0.015 s): what another host's run is compared with."""
+    n = len(s[HOSTED_SIGNALS[0]])
+    idx = np.linspace(0, n - 1, 40).astype(int)
+    out = {k.split(".")[1]: [float(s[k][i]) for i in idx] for k in HOSTED_SIGNALS}
     e = s["lift.x_v_ref"] - s["hydraulic.x_v"]
     out["max_abs_error"] = float(np.abs(e).max())
     out["sum_abs_error"] = float(np.abs(e).sum())

@@ -78,12 +78,10 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 import zipfile
 from pathlib import Path
 
 C_SOURCE = Path(__file__).parent / "c" / "fmi2_importer.c"
-LIBPYTHON = os.path.join(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY"))
 
 CASES = {   # FMU: (input, value, outputs)
     "PiezoElectrical": ("V_in", 80.0, ["V_z", "i", "dx_p"]),
@@ -240,14 +238,16 @@ def test_import_guide_commands(fmu_dir, tmp_path):
 
 
 def test_export_library_is_corrected(fmu_dir, tmp_path):
-    """The built Linux library: libpython needed with a run path, and the unload finalizer that
-    released pythonfmu's state a second time at exit pointed at the empty _fini."""
+    """The built Linux binaries: the loader as the FMU's library, linking no libpython and with no
+    run path, and beside it pythonfmu's library with the unload finalizer that released its state
+    a second time at exit pointed at the empty _fini."""
     import struct
 
-    from camless_fmu.fmi.binary import _sections, disable_unload_finalizer
+    from camless_fmu.fmi.binary import STOCK_LIBRARY, _sections, disable_unload_finalizer
 
     with zipfile.ZipFile(fmu_dir / "CascadeController.fmu") as z:
-        data = z.read("binaries/linux64/CascadeController.so")
+        data = z.read(f"binaries/linux64/{STOCK_LIBRARY}")
+        loader = z.read("binaries/linux64/CascadeController.so")
     assert disable_unload_finalizer(data) == (data, False)      # nothing left to correct
     sec = _sections(data)
     fa = sec[".fini_array"]
@@ -256,9 +256,9 @@ def test_export_library_is_corrected(fmu_dir, tmp_path):
                 for tag, v in [struct.unpack_from("<qQ", data, off)] if tag == 13)
     assert fini in entries
     so = tmp_path / "lib.so"
-    so.write_bytes(data)
-    needed = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True).stdout
-    assert "libpython" in needed and os.path.dirname(LIBPYTHON) in needed
+    so.write_bytes(loader)
+    dynamic = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True).stdout
+    assert "Shared library: [libpython" not in dynamic and "(RPATH)" not in dynamic and "(RUNPATH)" not in dynamic
 
 
 @pytest.mark.slow

@@ -1,11 +1,12 @@
 /*
  * A plain FMI 2.0 co-simulation importer, the way Simulink, Dymola and OpenModelica load an FMU:
  * dlopen the binary, instantiate with the standard callbacks, set inputs, step, read outputs,
- * save and restore the FMU state, free. It knows nothing of Python: a pythonfmu binary needs
- * libpython in the process, which the caller provides (LD_PRELOAD, see docs/import-guide.md).
+ * save and restore the FMU state, free. It knows nothing of Python: the FMU's binary finds one
+ * (docs/import-guide.md, "What your machine needs").
  *
- * usage: fmi2_importer UNZIPDIR MODEL_IDENTIFIER GUID STEP NSTEPS IN_VR IN_VALUE OUT_VR [OUT_VR...]
- *        (IN_VR -1: no input)
+ * usage: fmi2_importer [-f] UNZIPDIR MODEL_IDENTIFIER GUID STEP NSTEPS IN_VR IN_VALUE OUT_VR [OUT_VR...]
+ *        (IN_VR -1: no input; -f: a failed fmi2Instantiate is an expected outcome: say so, unload
+ *        the FMU and return 0, as a host that goes on after a failed instantiation)
  * prints: one CSV line per step "time,out1,out2,...", then "state-roundtrip ok" or "... FAILED".
  */
 #include <dlfcn.h>
@@ -57,6 +58,8 @@ typedef fmi2Status (*fmi2Terminate_t)(fmi2Component);
 typedef void (*fmi2FreeInstance_t)(fmi2Component);
 
 int main(int argc, char **argv) {
+    int may_fail = argc > 1 && strcmp(argv[1], "-f") == 0;
+    if (may_fail) { argv++; argc--; }
     if (argc < 9) {
         fprintf(stderr, "usage: %s UNZIPDIR MODEL_IDENTIFIER GUID STEP NSTEPS IN_VR IN_VALUE OUT_VR...\n", argv[0]);
         return 2;
@@ -82,6 +85,12 @@ int main(int argc, char **argv) {
 
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2Component c = fmi2Instantiate("c_host", 1 /* fmi2CoSimulation */, guid, uri, &cb, 0, 1);
+    if (!c && may_fail) {
+        printf("fmi2Instantiate returned NULL\n");
+        fflush(stdout);
+        dlclose(lib);
+        return 0;
+    }
     if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 3; }
     if (fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) > 1 || fmi2EnterInitializationMode(c) > 1 ||
         fmi2ExitInitializationMode(c) > 1) { fprintf(stderr, "initialization failed\n"); return 3; }

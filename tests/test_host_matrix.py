@@ -1,0 +1,148 @@
+"""The five-FMU actuator in the hosts this machine can be: fmpy on every Python from 3.10 to 3.13
+it has, and a plain C host, on this machine and on a view of it without libpython3.11.
+
+Each host runs one engine cycle at 8000 rpm (0.015 s, 20 us, this project's Jacobi scheme, the
+FMUs only: ``tests/hosts/fmpy_cosim.py`` imports fmpy and nothing of this project, and
+``tests/c/fmi2_cosim.c`` knows nothing of Python) and its figures must lie within the bands of
+the pinned hosted Jacobi loop (``tests/golden.py``, ``hosted-jacobi``). The FMUs carry their step
+path compiled for CPython 3.11 and as Python: 3.11 runs the compiled modules, every other version
+the ``.py`` files; both give figures within the bands, and on 3.11 the two paths agree within
+them too.
+
+The view without libpython3.11 is a private mount namespace (``unshare -m``, as root) in which
+every libpython3.11 file of the machine is an empty file: a machine with Python 3.10, 3.12 or 3.13
+only. The FMUs were built with 3.11; there they run on the Python the host brings (fmpy) or the
+first ``python3`` on PATH (the C host).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import golden
+import hostkit
+
+pytestmark = pytest.mark.slow
+
+PYTHONS = hostkit.interpreters()
+MINORS = ["3.10", "3.11", "3.12", "3.13"]
+SCRIPT = hostkit.TESTS / "hosts" / "fmpy_cosim.py"
+#: the figures of each run, for the comparison of the two step paths
+RUNS: dict = {}
+
+
+def _env(**extra):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "CAMLESS_FMU_PURE",
+                                                              "CAMLESS_FMU_PYTHON", "LD_PRELOAD")}
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def plan(fmu_dir, tmp_path_factory):
+    return hostkit.jacobi_plan(fmu_dir, tmp_path_factory.mktemp("matrix"))
+
+
+@pytest.fixture(scope="module")
+def cosim(tmp_path_factory):
+    return hostkit.compile_c("fmi2_cosim", tmp_path_factory.mktemp("c"))
+
+
+def _python(minor):
+    if minor not in PYTHONS:
+        pytest.skip(f"no Python {minor} on this machine (found {', '.join(PYTHONS) or 'none'})")
+    return hostkit.host_python(PYTHONS[minor])
+
+
+@pytest.fixture(scope="module")
+def no_311(tmp_path_factory):
+    """The libpython3.11 files to hide, once checked to be empty inside the view."""
+    why = hostkit.unshare_reason()
+    if why:
+        pytest.skip(why)
+    files = hostkit.libpython_files(11)
+    assert files, "no libpython3.11 on this machine: nothing to hide"
+    empty = tmp_path_factory.mktemp("view") / "empty"
+    check = ["sh", "-c", 'for f; do test ! -s "$f" || { echo "$f"; exit 1; }; done', "sh", *files]
+    p = hostkit.without(files, check, empty, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, (p.stdout, p.stderr)
+    return files, empty
+
+
+def _run_fmpy(python, plan, out, view=None, **env):
+    cmd = [str(python), str(SCRIPT), str(plan["json"]), str(out)]
+    kw = dict(capture_output=True, text=True, timeout=600, env=_env(**env))
+    p = hostkit.without(*view[:1], cmd, view[1], **kw) if view else subprocess.run(cmd, **kw)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return p.stdout.strip().splitlines()[-1]
+
+
+def test_the_machine_offers_three_minor_versions():
+    """The matrix needs at least three of 3.10-3.13 (this machine: pyenv's and the system's)."""
+    if len(PYTHONS) < 3:
+        pytest.skip(f"only {', '.join(PYTHONS) or 'no'} Python 3.10-3.13 here; the matrix needs three")
+    assert set(PYTHONS) <= set(MINORS)
+
+
+@pytest.mark.parametrize("minor", MINORS)
+def test_fmpy_host_runs_the_actuator_within_the_golden_bands(minor, plan, tmp_path):
+    python = _python(minor)
+    said = _run_fmpy(python, plan, tmp_path / "out.csv")
+    assert said.startswith(f"Python {minor}.")
+    assert said.endswith("step path " + ("compiled" if minor == "3.11" else "python")), said
+    signals = hostkit.read_signals(tmp_path / "out.csv")
+    RUNS[("fmpy", minor)] = signals
+    assert hostkit.golden_misses(signals) == {}, (said, hostkit.numpy_version(python))
+
+
+def test_the_python_step_path_agrees_with_the_compiled_one_within_the_bands(plan, tmp_path):
+    """On 3.11, the same host with ``CAMLESS_FMU_PURE=1`` (the FMUs' ``.py`` modules): within the
+    bands of the pinned figures, and of the compiled run's."""
+    python = _python("3.11")
+    compiled = RUNS.get(("fmpy", "3.11"))
+    if compiled is None:
+        _run_fmpy(python, plan, tmp_path / "compiled.csv")
+        compiled = hostkit.read_signals(tmp_path / "compiled.csv")
+    said = _run_fmpy(python, plan, tmp_path / "py.csv", CAMLESS_FMU_PURE="1")
+    assert said.endswith("step path python"), said
+    pure = hostkit.read_signals(tmp_path / "py.csv")
+    assert hostkit.golden_misses(pure) == {}
+    ref = golden.signal_figures(compiled)
+    spread = json.loads(golden.GOLDEN.read_text())["cases"]["hosted-jacobi"]["spread"]
+    for k, v in golden.signal_figures(pure).items():
+        d = float(np.max(np.abs(np.asarray(v) - np.asarray(ref[k]))))
+        assert d <= golden.tolerance(ref[k], spread[k]), (k, d)
+
+
+def test_c_host_runs_the_actuator_within_the_golden_bands(plan, cosim, tmp_path):
+    """The first python3 on PATH (3.11, the compiled step path) runs the FMUs."""
+    python = _python("3.11")
+    p = subprocess.run([str(cosim), str(plan["text"]), str(tmp_path / "out.csv")], capture_output=True, text=True,
+                       timeout=600, env=_env(PATH=f"{python.parent}:{os.environ['PATH']}"))
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "runs in Python 3.11." in p.stderr and "the first python3 on PATH" in p.stderr, p.stderr[-2000:]
+    assert hostkit.golden_misses(hostkit.read_signals(tmp_path / "out.csv")) == {}
+
+
+@pytest.mark.parametrize("minor", ["3.10", "3.12", "3.13"])
+def test_fmpy_host_without_libpython311(minor, plan, no_311, tmp_path):
+    python = _python(minor)
+    said = _run_fmpy(python, plan, tmp_path / "out.csv", view=no_311)
+    assert said.startswith(f"Python {minor}.") and said.endswith("step path python"), said
+    assert hostkit.golden_misses(hostkit.read_signals(tmp_path / "out.csv")) == {}
+
+
+def test_c_host_without_libpython311(plan, cosim, no_311, tmp_path):
+    """A machine with Python 3.12 only (first on PATH): the C host runs the FMUs on it."""
+    python = _python("3.12")
+    env = _env(PATH=f"{python.parent}:/usr/bin:/bin")
+    p = hostkit.without(no_311[0], [cosim, plan["text"], tmp_path / "out.csv"], no_311[1], capture_output=True,
+                        text=True, timeout=600, env=env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "runs in Python 3.12." in p.stderr and "the first python3 on PATH" in p.stderr, p.stderr[-2000:]
+    assert hostkit.golden_misses(hostkit.read_signals(tmp_path / "out.csv")) == {}
