@@ -15,8 +15,8 @@
  *      a libpython beside its executable);
  *   3. else the first python3 on PATH.
  *
- * The Python found is run once as a child process first (its version, its shared libpython,
- * numpy), so a broken one fails there and not in the host; it is then started with the
+ * The Python found is run once as a child process first (its version, its shared libpython, the
+ * GIL, numpy), so a broken one fails there and not in the host; it is then started with the
  * environment ignored (as `python -E`): PYTHONHOME and PYTHONPATH cannot point it elsewhere.
  * Every failure is one log message through the host's logger naming what is missing and how to
  * supply it, and a NULL instance; the host process goes on.

@@ -88,7 +88,7 @@ static const char *resolve_python(void *lib)
 /* what a Python says of itself when run as a child process (PROBE) */
 struct probe {
     int major, minor, micro;
-    char libdir[PATH_MAX], instsoname[256], ldlibrary[256], shared[16], executable[PATH_MAX];
+    char libdir[PATH_MAX], instsoname[256], ldlibrary[256], shared[16], gil_disabled[16], executable[PATH_MAX];
     char numpy[512];     /* "numpy <version>" or "no numpy: <exception>" */
 };
 
@@ -98,7 +98,7 @@ static const char PROBE[] =
     "v = sys.version_info\n"
     "out = ['camless-probe %d %d %d' % tuple(v[:3])]\n"
     "out += [str(sysconfig.get_config_var(k) or '') for k in ('LIBDIR', 'INSTSONAME', 'LDLIBRARY',"
-    " 'Py_ENABLE_SHARED')]\n"
+    " 'Py_ENABLE_SHARED', 'Py_GIL_DISABLED')]\n"
     "out.append(sys.executable)\n"
     "try:\n"
     "    import numpy\n"
@@ -167,17 +167,17 @@ static int probe_python(const char *exe, struct probe *p, char *err, size_t n)
         return -1;
     }
     const char *at = strstr(out, "camless-probe ");
-    char *fields[7] = {0};
+    char *fields[8] = {0};
     int k = 0;
     if (at) {
         char *s = (char *)at;
-        while (k < 7 && s) {
+        while (k < 8 && s) {
             fields[k++] = s;
             s = strchr(s, '\n');
             if (s) *s++ = '\0';
         }
     }
-    if (k < 7 || sscanf(fields[0], "camless-probe %d %d %d", &p->major, &p->minor, &p->micro) != 3) {
+    if (k < 8 || sscanf(fields[0], "camless-probe %d %d %d", &p->major, &p->minor, &p->micro) != 3) {
         char line[400];
         last_line(out, line, sizeof line);
         if (WIFEXITED(status) && WEXITSTATUS(status) == 127 && !line[0])
@@ -190,8 +190,9 @@ static int probe_python(const char *exe, struct probe *p, char *err, size_t n)
     snprintf(p->instsoname, sizeof p->instsoname, "%s", fields[2]);
     snprintf(p->ldlibrary, sizeof p->ldlibrary, "%s", fields[3]);
     snprintf(p->shared, sizeof p->shared, "%s", fields[4]);
-    snprintf(p->executable, sizeof p->executable, "%s", fields[5][0] ? fields[5] : exe);
-    snprintf(p->numpy, sizeof p->numpy, "%s", fields[6]);
+    snprintf(p->gil_disabled, sizeof p->gil_disabled, "%s", fields[5]);
+    snprintf(p->executable, sizeof p->executable, "%s", fields[6][0] ? fields[6] : exe);
+    snprintf(p->numpy, sizeof p->numpy, "%s", fields[7]);
     return 0;
 }
 
@@ -432,6 +433,11 @@ static int start_python(const char *resources, char *msg, size_t n)
     if (strcmp(p.shared, "1") != 0) {
         snprintf(msg, n, "%s has no shared libpython (it was built without --enable-shared), which the FMU "
                  "needs to run it; choose another Python with %s", who, PYTHON_ENV);
+        return -1;
+    }
+    if (strcmp(p.gil_disabled, "1") == 0) {
+        snprintf(msg, n, "%s is a free-threaded build, which pythonfmu's library does not support; choose a "
+                 "Python with the GIL with %s", who, PYTHON_ENV);
         return -1;
     }
     char libpython[PATH_MAX];
