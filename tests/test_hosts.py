@@ -232,9 +232,12 @@ def test_import_guide_commands(fmu_dir, tmp_path):
     p = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(fmu_dir / "CascadeController.fmu")],
                        capture_output=True, text=True, env=env, timeout=120)
     assert p.returncode == 0 and "No problems found" in p.stdout
-    p = subprocess.run([sys.executable, "-c", "import sysconfig, os; print(os.path.join(sysconfig.get_config_var("
-                        "'LIBDIR'), sysconfig.get_config_var('LDLIBRARY')))"], capture_output=True, text=True)
-    assert os.path.exists(p.stdout.strip())
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "import-guide.md").read_text()
+    check = next(line for line in guide.splitlines() if line.startswith('python3 -c "import numpy, sysconfig'))
+    p = subprocess.run(check.replace("python3", sys.executable, 1), shell=True, capture_output=True, text=True,
+                       timeout=120)
+    shared, version = p.stdout.split()
+    assert shared == "1" and version[0].isdigit()
 
 
 def test_export_library_is_corrected(fmu_dir, tmp_path):
