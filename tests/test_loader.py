@@ -401,7 +401,7 @@ def test_an_fmpy_host_runs_its_own_python_and_says_a_named_one_is_not_used(unpac
     assert p.returncode == 0 and value, p.stderr[-2000:]
     warnings = [m for s, m in logs if s == 1]
     assert len(warnings) == 1 and "CAMLESS_FMU_PYTHON=/nonexistent/python3 is not used" in warnings[0], logs
-    assert any("runs in this process's Python" in m for s, m in logs if s == 0), logs
+    assert not [m for s, m in logs if "camless-fmu:" in m and s == 0], logs      # nothing to say of the host's
 
 
 @pytest.mark.slow

@@ -315,7 +315,7 @@ static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static void *stock;          /* pythonfmu's library, once loaded */
 static int started;          /* a Python was loaded here: there is no second try */
 static char failure[MSG];    /* why there is no Python, once started */
-static char running[MSG];    /* which Python runs */
+static char running[MSG];    /* which Python the loader started (none in a Python host) */
 static char notice[MSG];     /* a warning for every instance: a setting that is ignored */
 
 /* Put a Python with numpy into the process; 0, or -1 with the message in msg. */
@@ -371,7 +371,6 @@ static int start_python(const char *resources, char *msg, size_t n)
                          version, why);
                 return -1;
             }
-            snprintf(running, sizeof running, "runs in this process's Python %s", version);
             if (has_named)
                 snprintf(notice, sizeof notice, "%s is not used: this process already runs Python %s, "
                          "and a process holds one Python", where, version);
@@ -558,7 +557,7 @@ void *load_pythonfmu(const char *resources, bind_fn *bind, log_fn *log, void *ho
         snprintf(text, sizeof text, "camless-fmu: %s", notice);
         log(host, LOG_WARNING, text);
     }
-    if (verbose) {
+    if (verbose && running[0]) {
         char text[MSG + 32];
         snprintf(text, sizeof text, "camless-fmu: the FMU %s", running);
         log(host, LOG_OK, text);
