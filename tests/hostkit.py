@@ -76,7 +76,7 @@ def model_info(folder) -> tuple[str, str, dict]:
 
 
 # -- the Pythons of this machine ----------------------------------------------------------------------
-def _version(exe) -> tuple[int, int] | None:
+def python_version(exe) -> tuple[int, int] | None:
     try:
         out = subprocess.run([str(exe), "-E", "-c", "import sys; print(*sys.version_info[:2])"],
                              capture_output=True, text=True, timeout=60).stdout.split()
@@ -95,7 +95,7 @@ def interpreters() -> dict:
     candidates += [Path(f"/usr/bin/python3.{m}") for m in range(10, 14)]
     for exe in candidates:
         if exe.is_file() and os.access(exe, os.X_OK):
-            v = _version(exe)
+            v = python_version(exe)
             if v and v[0] == 3 and 10 <= v[1] <= 13:
                 found.setdefault(f"3.{v[1]}", str(exe))
     return dict(sorted(found.items()))      # (the caller must not change it: it is kept)
@@ -110,7 +110,7 @@ def _pip_packages():
 def host_python(base: str, numpy: bool = True) -> Path:
     """The python of a virtual environment of ``base`` with fmpy and numpy (``numpy=False``:
     nothing installed), made once in :data:`HOSTS`; skips the test when pip cannot install."""
-    tag = f"{Path(base).resolve().parent.parent.name}-{_version(base)[1]}" + ("" if numpy else "-bare")
+    tag = f"{Path(base).resolve().parent.parent.name}-{python_version(base)[1]}" + ("" if numpy else "-bare")
     env = HOSTS / tag
     python = env / "bin" / "python"
     stamp = env / "ready.json"

@@ -31,6 +31,8 @@ pytestmark = pytest.mark.slow
 
 PYTHONS = hostkit.interpreters()
 MINORS = ["3.10", "3.11", "3.12", "3.13"]
+#: the system's own python3 as a host of its own (Debian's 3.11 here: another build of 3.11)
+SYSTEM = "/usr/bin/python3"
 SCRIPT = hostkit.TESTS / "hosts" / "fmpy_cosim.py"
 #: the figures of each run, for the comparison of the two step paths
 RUNS: dict = {}
@@ -89,14 +91,20 @@ def test_the_machine_offers_three_minor_versions():
     assert set(PYTHONS) <= set(MINORS)
 
 
-@pytest.mark.parametrize("minor", MINORS)
+@pytest.mark.parametrize("minor", MINORS + ["system"])
 def test_fmpy_host_runs_the_actuator_within_the_golden_bands(minor, plan, tmp_path):
-    python = _python(minor)
+    if minor == "system":
+        version = hostkit.python_version(SYSTEM) if os.path.exists(SYSTEM) else None
+        if not version or not 10 <= version[1] <= 13:
+            pytest.skip(f"{SYSTEM} is not a Python 3.10-3.13")
+        minor, python = f"3.{version[1]}", hostkit.host_python(SYSTEM)
+    else:
+        python = _python(minor)
     said = _run_fmpy(python, plan, tmp_path / "out.csv")
     assert said.startswith(f"Python {minor}.")
     assert said.endswith("step path " + ("compiled" if minor == "3.11" else "python")), said
     signals = hostkit.read_signals(tmp_path / "out.csv")
-    RUNS[("fmpy", minor)] = signals
+    RUNS.setdefault(("fmpy", minor), signals)
     assert hostkit.golden_misses(signals) == {}, (said, hostkit.numpy_version(python))
 
 
