@@ -14,6 +14,7 @@
 #include <pthread.h>
 #include <signal.h>
 #include <spawn.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -34,7 +35,7 @@ __asm__(".symver dladdr,dladdr@GLIBC_2.2.5");
 
 extern char **environ;
 
-/* a message longer than its buffer is cut short, on purpose */
+/* a message longer than its buffer is cut short, on purpose (a path never is: format_path) */
 #pragma GCC diagnostic ignored "-Wformat-truncation"
 
 #define MSG 2048
@@ -85,6 +86,19 @@ static const char *resolve_python(void *lib)
     return NULL;
 }
 
+/* snprintf for a path, which is used only whole: 1, or 0 and "" where it does not fit */
+__attribute__((format(printf, 3, 4)))
+static int format_path(char *out, size_t n, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    int len = vsnprintf(out, n, format, ap);
+    va_end(ap);
+    if (len >= 0 && (size_t)len < n) return 1;
+    out[0] = '\0';
+    return 0;
+}
+
 /* what a Python says of itself when run as a child process (PROBE) */
 struct probe {
     int major, minor, micro;
@@ -92,9 +106,13 @@ struct probe {
     char numpy[512];     /* "numpy <version>" or "no numpy: <exception>" */
 };
 
-/* one write, so that nothing the interpreter writes to stderr lands inside it */
+/* One write, so that nothing the interpreter writes to stderr lands inside it. The current
+ * folder (sys.path[0] of -c) goes first: the interpreter the loader starts does not have it. */
 static const char PROBE[] =
-    "import sys, sysconfig\n"
+    "import sys\n"
+    "if sys.path and sys.path[0] == '':\n"
+    "    del sys.path[0]\n"
+    "import sysconfig\n"
     "v = sys.version_info\n"
     "out = ['camless-probe %d %d %d' % tuple(v[:3])]\n"
     "out += [str(sysconfig.get_config_var(k) or '') for k in ('LIBDIR', 'INSTSONAME', 'LDLIBRARY',"
@@ -114,6 +132,37 @@ static void last_line(const char *text, char *out, size_t n)
     while (end > text && isspace((unsigned char)end[-1])) end--;
     for (start = end; start > text && start[-1] != '\n'; start--) {}
     snprintf(out, n, "%.*s", (int)(end - start > 300 ? 300 : end - start), start);
+}
+
+/* The output of a child until it closes it or the deadline passes (then it is killed), and its
+ * exit status; 1 if it timed out. Where the output overflows `out`, its first half goes: the
+ * answer is written last. */
+static int read_child(pid_t pid, int fd, char *out, size_t size, int *status)
+{
+    size_t len = 0;
+    time_t deadline = time(NULL) + PROBE_TIMEOUT_S;
+    int timed_out = 0;
+    for (;;) {
+        struct pollfd pfd = {fd, POLLIN, 0};
+        int left = (int)(deadline - time(NULL));
+        if (left <= 0) { timed_out = 1; break; }
+        int r = poll(&pfd, 1, left * 1000);
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) { timed_out = r == 0; break; }
+        ssize_t got = read(fd, out + len, size - 1 - len);
+        if (got < 0 && errno == EINTR) continue;
+        if (got <= 0) break;
+        len += (size_t)got;
+        if (len == size - 1) {
+            memmove(out, out + size / 2, len - size / 2);
+            len -= size / 2;
+        }
+    }
+    out[len] = '\0';
+    if (timed_out) kill(pid, SIGKILL);
+    *status = 0;
+    while (waitpid(pid, status, 0) < 0 && errno == EINTR) {}
+    return timed_out;
 }
 
 /* Run `exe -E -c PROBE` (the environment ignored, as the Python is started later); 0 and *p
@@ -141,64 +190,43 @@ static int probe_python(const char *exe, struct probe *p, char *err, size_t n)
         return -1;
     }
     static char out[16384];   /* under the loader's lock */
-    size_t len = 0;
-    time_t deadline = time(NULL) + PROBE_TIMEOUT_S;
-    int timed_out = 0;
-    for (;;) {
-        struct pollfd pfd = {fd[0], POLLIN, 0};
-        int left = (int)(deadline - time(NULL));
-        if (left <= 0) { timed_out = 1; break; }
-        int r = poll(&pfd, 1, left * 1000);
-        if (r < 0 && errno == EINTR) continue;
-        if (r <= 0) { timed_out = r == 0; break; }
-        ssize_t got = read(fd[0], out + len, sizeof out - 1 - len);
-        if (got < 0 && errno == EINTR) continue;
-        if (got <= 0) break;
-        len += (size_t)got;
-        if (len == sizeof out - 1) len = 0;   /* more than a screenful: the result is written last */
-    }
-    out[len] = '\0';
+    int status;
+    int timed_out = read_child(pid, fd[0], out, sizeof out, &status);
     close(fd[0]);
-    if (timed_out) kill(pid, SIGKILL);
-    int status = 0;
-    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
     if (timed_out) {
         snprintf(err, n, "it did not answer within %d s", PROBE_TIMEOUT_S);
         return -1;
     }
-    const char *at = strstr(out, "camless-probe ");
-    char *fields[8] = {0};
+    char *at = strstr(out, "camless-probe "), *fields[8] = {0};
     int k = 0;
-    if (at) {
-        char *s = (char *)at;
-        while (k < 8 && s) {
-            fields[k++] = s;
-            s = strchr(s, '\n');
-            if (s) *s++ = '\0';
-        }
+    for (char *s = at; k < 8 && s; k++) {
+        fields[k] = s;
+        if ((s = strchr(s, '\n'))) *s++ = '\0';
     }
     if (k < 8 || sscanf(fields[0], "camless-probe %d %d %d", &p->major, &p->minor, &p->micro) != 3) {
         char line[400];
         last_line(out, line, sizeof line);
-        if (WIFEXITED(status) && WEXITSTATUS(status) == 127 && !line[0])
+        if (WIFSIGNALED(status))
+            snprintf(err, n, "it was killed by signal %d (%s)", WTERMSIG(status), line[0] ? line : "no output");
+        else if (WIFEXITED(status) && WEXITSTATUS(status) == 127 && !line[0])
             snprintf(err, n, "it cannot be executed");
         else
             snprintf(err, n, "it does not start (%s)", line[0] ? line : "no output");
         return -1;
     }
-    snprintf(p->libdir, sizeof p->libdir, "%s", fields[1]);
+    format_path(p->libdir, sizeof p->libdir, "%s", fields[1]);
     snprintf(p->instsoname, sizeof p->instsoname, "%s", fields[2]);
     snprintf(p->ldlibrary, sizeof p->ldlibrary, "%s", fields[3]);
     snprintf(p->shared, sizeof p->shared, "%s", fields[4]);
     snprintf(p->gil_disabled, sizeof p->gil_disabled, "%s", fields[5]);
-    snprintf(p->executable, sizeof p->executable, "%s", fields[6][0] ? fields[6] : exe);
+    format_path(p->executable, sizeof p->executable, "%s", fields[6][0] ? fields[6] : exe);
     snprintf(p->numpy, sizeof p->numpy, "%s", fields[7]);
     return 0;
 }
 
 static int is_executable(const char *path)
 {
-    if (access(path, X_OK) != 0) return 0;
+    if (!path[0] || access(path, X_OK) != 0) return 0;
     /* not a folder (stat would need glibc 2.33: this says it with what every glibc has) */
     int fd = open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd >= 0) close(fd);
@@ -223,12 +251,10 @@ static int executable_of(const char *lib, char *exe, size_t n)
     *base = '\0';
     const char *up[] = {"..", "../.."};
     for (int i = 0; i < 2; i++) {
-        snprintf(exe, n, "%s/%s/bin/python%d.%d", real, up[i], major, minor);
-        if (is_executable(exe)) {
-            char resolved[PATH_MAX];
-            if (realpath(exe, resolved)) snprintf(exe, n, "%s", resolved);
-            return 1;
-        }
+        char candidate[PATH_MAX], resolved[PATH_MAX];
+        if (format_path(candidate, sizeof candidate, "%s/%s/bin/python%d.%d", real, up[i], major, minor) &&
+            is_executable(candidate))
+            return format_path(exe, n, "%s", realpath(candidate, resolved) ? resolved : candidate);
     }
     return 0;
 }
@@ -240,9 +266,9 @@ static int first_on_path(const char *name, char *exe, size_t n)
     for (const char *s = path;; s++) {
         const char *e = strchr(s, ':');
         size_t len = e ? (size_t)(e - s) : strlen(s);
-        if (len) snprintf(exe, n, "%.*s/%s", (int)len, s, name);
-        else snprintf(exe, n, "./%s", name);      /* an empty entry is the current folder */
-        if (is_executable(exe)) return 1;
+        int fits = len ? format_path(exe, n, "%.*s/%s", (int)len, s, name)
+                       : format_path(exe, n, "./%s", name);      /* an empty entry is the current folder */
+        if (fits && is_executable(exe)) return 1;
         if (!e) return 0;
         s = e;
     }
@@ -253,21 +279,20 @@ static int named_python(const char *resources, char *value, size_t n, char *wher
 {
     const char *env = getenv(PYTHON_ENV);
     if (env && env[0]) {
-        snprintf(value, n, "%s", env);
+        format_path(value, n, "%s", env);
         snprintf(where, wn, "%s=%s", PYTHON_ENV, env);
         return 1;
     }
-    if (!resources) return 0;
     char file[PATH_MAX], line[PATH_MAX];
-    snprintf(file, sizeof file, "%s/%s", resources, PYTHON_FILE);
+    if (!resources || !format_path(file, sizeof file, "%s/%s", resources, PYTHON_FILE)) return 0;
     FILE *f = fopen(file, "r");
     if (!f) return 0;
     int got = fgets(line, sizeof line, f) != NULL;
     fclose(f);
     line[strcspn(line, "\r\n")] = '\0';
     if (!got || !line[0]) return 0;
-    if (line[0] == '/') snprintf(value, n, "%s", line);
-    else snprintf(value, n, "%s/%s", resources, line);     /* relative to resources/ */
+    if (line[0] == '/') format_path(value, n, "%s", line);
+    else format_path(value, n, "%s/%s", resources, line);     /* relative to resources/ */
     snprintf(where, wn, "resources/%s: %s", PYTHON_FILE, line);
     return 1;
 }
@@ -311,6 +336,18 @@ static int numpy_imports(char *out, size_t n)
     return 0;
 }
 
+/* sys.executable of the running interpreter (the caller holds the GIL), or "" */
+static void running_executable(char *out, size_t n)
+{
+    void *sys = py.ImportModule("sys");
+    void *exe = sys ? py.GetAttrString(sys, "executable") : NULL;
+    const char *s = exe ? py.AsUTF8(exe) : NULL;
+    snprintf(out, n, "%s", s ? s : "");
+    py.Clear();
+    py.DecRef(exe);
+    py.DecRef(sys);
+}
+
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static void *stock;          /* pythonfmu's library, once loaded */
 static int started;          /* a Python was loaded here: there is no second try */
@@ -318,95 +355,104 @@ static char failure[MSG];    /* why there is no Python, once started */
 static char running[MSG];    /* which Python the loader started (none in a Python host) */
 static char notice[MSG];     /* a warning for every instance: a setting that is ignored */
 
-/* Put a Python with numpy into the process; 0, or -1 with the message in msg. */
-static int start_python(const char *resources, char *msg, size_t n)
+/* what start_python found and chose */
+struct choice {
+    char loaded[PATH_MAX];   /* a libpython this process holds, or "" */
+    void *lib;               /* where the C API is looked up (RTLD_DEFAULT is NULL too) */
+    int in_process;          /* a libpython is in the process (started or not) */
+    int has_named;           /* the user named one (PYTHON_ENV, PYTHON_FILE) */
+    char named[PATH_MAX], where[PATH_MAX + 64], exe[PATH_MAX];
+};
+
+/* A libpython already in the process: 0 (c->in_process says whether), or -1 with msg. */
+static int find_in_process(struct choice *c, char *msg, size_t n)
 {
-    char loaded[PATH_MAX] = "";
-    void *lib = NULL;                /* where the C API is looked up (RTLD_DEFAULT is NULL too) */
-    int in_process = 0;
     void *sym = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
     if (sym) {                       /* global: a Python executable, a preloaded libpython */
-        in_process = 1;
-        lib = RTLD_DEFAULT;
+        c->in_process = 1;
+        c->lib = RTLD_DEFAULT;
         Dl_info info;
         if (dladdr(sym, &info) && info.dli_fname && is_libpython(info.dli_fname))
-            snprintf(loaded, sizeof loaded, "%s", info.dli_fname);
-    } else if (dl_iterate_phdr(loaded_libpython, loaded)) {
+            snprintf(c->loaded, sizeof c->loaded, "%s", info.dli_fname);
+    } else if (dl_iterate_phdr(loaded_libpython, c->loaded)) {
         /* loaded with local symbols (by a library that links it): extension modules need them
          * global, as pythonfmu's library does */
-        lib = dlopen(loaded, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL);
-        if (!lib) {
-            snprintf(msg, n, "this process has loaded %s, which cannot be made global: %s", loaded, dlerror());
+        c->lib = dlopen(c->loaded, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL);
+        if (!c->lib) {
+            snprintf(msg, n, "this process has loaded %s, which cannot be made global (%s): load a libpython "
+                     "with global symbols, or none", c->loaded, dlerror());
             return -1;
         }
-        in_process = 1;
+        c->in_process = 1;
     }
-    char named[PATH_MAX], where[PATH_MAX + 64];
-    int has_named = named_python(resources, named, sizeof named, where, sizeof where);
-
-    if (in_process) {
-        const char *missing = resolve_python(lib);
-        if (missing) {
-            snprintf(msg, n, "the Python in this process (%s) lacks %s", loaded[0] ? loaded : "the executable",
-                     missing);
-            return -1;
-        }
-        if (py.IsInitialized()) {    /* a Python host: its interpreter is the FMU's */
-            started = 1;
-            int major = 0, minor = 0;
-            sscanf(py.GetVersion(), "%d.%d", &major, &minor);
-            char version[64];
-            snprintf(version, sizeof version, "%.*s", (int)strcspn(py.GetVersion(), " "), py.GetVersion());
-            if (major != 3 || minor < PYTHON_MIN_MINOR) {
-                snprintf(msg, n, "this process runs Python %s; the FMU needs Python 3.%d to 3.%d with numpy",
-                         version, PYTHON_MIN_MINOR, PYTHON_MAX_MINOR);
-                return -1;
-            }
-            int gil = py.GILState_Ensure();
-            char why[600];
-            int ok = numpy_imports(why, sizeof why);
-            py.GILState_Release(gil);
-            if (!ok) {
-                snprintf(msg, n, "this process's Python %s cannot import numpy (%s): install numpy into it",
-                         version, why);
-                return -1;
-            }
-            if (has_named)
-                snprintf(notice, sizeof notice, "%s is not used: this process already runs Python %s, "
-                         "and a process holds one Python", where, version);
-            return 0;
-        }
+    const char *missing = c->in_process ? resolve_python(c->lib) : NULL;
+    if (missing) {
+        snprintf(msg, n, "the Python in this process (%s) lacks %s, which the FMU needs: run it in a CPython "
+                 "3.%d to 3.%d", c->loaded[0] ? c->loaded : "the executable", missing, PYTHON_MIN_MINOR,
+                 PYTHON_MAX_MINOR);
+        return -1;
     }
+    return 0;
+}
 
-    /* which python executable */
-    char exe[PATH_MAX];
-    if (in_process) {                /* loaded, not started: its own executable */
-        char beside[PATH_MAX];
-        if (!loaded[0] || !executable_of(loaded, beside, sizeof beside)) {
+/* The interpreter running in this process (a Python host) is the FMU's: it must be 3.10 or newer and import numpy. 0, or -1 with msg. */
+static int use_running(const struct choice *c, char *msg, size_t n)
+{
+    started = 1;
+    int major = 0, minor = 0;
+    sscanf(py.GetVersion(), "%d.%d", &major, &minor);
+    char version[64];
+    snprintf(version, sizeof version, "%.*s", (int)strcspn(py.GetVersion(), " "), py.GetVersion());
+    if (major != 3 || minor < PYTHON_MIN_MINOR) {
+        snprintf(msg, n, "this process runs Python %s; the FMU needs Python 3.%d to 3.%d with numpy", version,
+                 PYTHON_MIN_MINOR, PYTHON_MAX_MINOR);
+        return -1;
+    }
+    int gil = py.GILState_Ensure();
+    char why[600], exe[PATH_MAX];
+    int ok = numpy_imports(why, sizeof why);
+    running_executable(exe, sizeof exe);
+    py.GILState_Release(gil);
+    if (!ok) {
+        snprintf(msg, n, "this process's Python %s (%s) cannot import numpy (%s): install numpy into it", version,
+                 exe[0] ? exe : "the host", why);
+        return -1;
+    }
+    if (c->has_named)
+        snprintf(notice, sizeof notice, "%s is not used: this process already runs Python %s (%s), and a "
+                 "process holds one Python", c->where, version, exe[0] ? exe : "the host");
+    return 0;
+}
+
+/* The python executable to run: the one of the libpython loaded (not started), else the one
+ * named, else the first python3 on PATH. 0 with c->exe and c->where, or -1 with msg. */
+static int choose_executable(struct choice *c, char *msg, size_t n)
+{
+    if (c->in_process) {             /* loaded, not started: its own executable */
+        if (!c->loaded[0] || !executable_of(c->loaded, c->exe, sizeof c->exe)) {
             snprintf(msg, n, "this process has loaded a libpython (%s) but not started it, and no python "
                      "executable of it was found beside it; do not preload libpython, or load it from a "
-                     "standard installation", loaded[0] ? loaded : "in the executable");
+                     "standard installation", c->loaded[0] ? c->loaded : "in the executable");
             return -1;
         }
-        snprintf(exe, sizeof exe, "%s", beside);
-        snprintf(where, sizeof where, "the libpython loaded in this process");
-    } else if (has_named) {
-        if (is_libpython(named)) {
-            if (!executable_of(named, exe, sizeof exe)) {
+        snprintf(c->where, sizeof c->where, "the libpython loaded in this process");
+    } else if (c->has_named) {
+        if (is_libpython(c->named)) {
+            if (!executable_of(c->named, c->exe, sizeof c->exe)) {
                 snprintf(msg, n, "%s names a libpython without a python executable beside it (in ../bin): "
-                         "name the python executable instead", where);
+                         "name the python executable instead", c->where);
                 return -1;
             }
-        } else if (is_executable(named)) {
-            snprintf(exe, sizeof exe, "%s", named);
+        } else if (is_executable(c->named)) {
+            snprintf(c->exe, sizeof c->exe, "%s", c->named);
         } else {
             snprintf(msg, n, "%s: no such executable. Name a Python 3.%d to 3.%d with numpy: its python "
                      "executable (a virtual environment's bin/python too) or its libpython",
-                     where, PYTHON_MIN_MINOR, PYTHON_MAX_MINOR);
+                     c->where, PYTHON_MIN_MINOR, PYTHON_MAX_MINOR);
             return -1;
         }
-    } else if (first_on_path("python3", exe, sizeof exe)) {
-        snprintf(where, sizeof where, "the first python3 on PATH");
+    } else if (first_on_path("python3", c->exe, sizeof c->exe)) {
+        snprintf(c->where, sizeof c->where, "the first python3 on PATH");
     } else {
         snprintf(msg, n, "no Python found: none runs in this process, %s is not set, resources/%s does not "
                  "exist and there is no python3 on PATH. Install Python 3.%d to 3.%d with numpy, or set %s "
@@ -414,90 +460,117 @@ static int start_python(const char *resources, char *msg, size_t n)
                  PYTHON_ENV);
         return -1;
     }
+    return 0;
+}
 
-    struct probe p;
-    char why[700];
-    if (probe_python(exe, &p, why, sizeof why)) {
-        snprintf(msg, n, "Python %s (%s) cannot be used: %s. Choose another with %s", exe, where, why,
-                 PYTHON_ENV);
-        return -1;
-    }
-    char who[PATH_MAX + 200];
-    snprintf(who, sizeof who, "Python %d.%d.%d (%s, %s)", p.major, p.minor, p.micro, p.executable, where);
-    if (p.major != 3 || p.minor < PYTHON_MIN_MINOR) {
+/* What the probe says rules a Python out; 0 with its libpython's path, or -1 with msg. */
+static int check_probe(const struct probe *p, const char *who, char *libpython, size_t ln, char *msg, size_t n)
+{
+    if (p->major != 3 || p->minor < PYTHON_MIN_MINOR) {
         snprintf(msg, n, "%s is too old: the FMU needs Python 3.%d to 3.%d with numpy; choose one with %s", who,
                  PYTHON_MIN_MINOR, PYTHON_MAX_MINOR, PYTHON_ENV);
         return -1;
     }
-    if (strcmp(p.shared, "1") != 0) {
+    if (strcmp(p->shared, "1") != 0) {
         snprintf(msg, n, "%s has no shared libpython (it was built without --enable-shared), which the FMU "
                  "needs to run it; choose another Python with %s", who, PYTHON_ENV);
         return -1;
     }
-    if (strcmp(p.gil_disabled, "1") == 0) {
+    if (strcmp(p->gil_disabled, "1") == 0) {
         snprintf(msg, n, "%s is a free-threaded build, which pythonfmu's library does not support; choose a "
                  "Python with the GIL with %s", who, PYTHON_ENV);
         return -1;
     }
-    char libpython[PATH_MAX];
-    snprintf(libpython, sizeof libpython, "%s/%s", p.libdir, p.instsoname);
-    if (!p.instsoname[0] || access(libpython, R_OK) != 0)
-        snprintf(libpython, sizeof libpython, "%s/%s", p.libdir, p.ldlibrary);
-    if (access(libpython, R_OK) != 0) {
+    if (!p->instsoname[0] || !format_path(libpython, ln, "%s/%s", p->libdir, p->instsoname) ||
+        access(libpython, R_OK) != 0)
+        format_path(libpython, ln, "%s/%s", p->libdir, p->ldlibrary);
+    if (!libpython[0] || access(libpython, R_OK) != 0) {
         snprintf(msg, n, "%s: its libpython (%s in %s) is missing; install it (on Debian and Ubuntu the "
                  "package libpython3.%d) or choose another Python with %s", who,
-                 p.instsoname[0] ? p.instsoname : p.ldlibrary, p.libdir, p.minor, PYTHON_ENV);
+                 p->instsoname[0] ? p->instsoname : p->ldlibrary, p->libdir, p->minor, PYTHON_ENV);
         return -1;
     }
-    if (strncmp(p.numpy, "numpy ", 6) != 0) {
+    if (strncmp(p->numpy, "numpy ", 6) != 0) {
         snprintf(msg, n, "%s cannot import numpy (%s): install it (%s -m pip install numpy) or choose a Python "
-                 "that has it with %s%s", who, p.numpy[0] ? p.numpy + (strncmp(p.numpy, "no numpy: ", 10) ? 0 : 10)
-                 : "no answer", p.executable, PYTHON_ENV,
+                 "that has it with %s%s", who, p->numpy[0] ? p->numpy + (strncmp(p->numpy, "no numpy: ", 10) ? 0 : 10)
+                 : "no answer", p->executable, PYTHON_ENV,
                  getenv("PYTHONPATH") ? " (PYTHONPATH is not used by the FMU)" : "");
         return -1;
     }
-    if (in_process) {
-        char a[PATH_MAX], b[PATH_MAX];
-        if (!realpath(loaded, a) || !realpath(libpython, b) || strcmp(a, b) != 0) {
-            snprintf(msg, n, "this process has loaded %s, which is not the libpython of %s", loaded, who);
-            return -1;
-        }
-    } else {
-        started = 1;
-        lib = dlopen(libpython, RTLD_NOW | RTLD_GLOBAL);     /* global: extension modules need it */
-        if (!lib) {
-            snprintf(msg, n, "%s: cannot load %s: %s", who, libpython, dlerror());
-            return -1;
-        }
-        const char *missing = resolve_python(lib);
-        if (missing) {
-            snprintf(msg, n, "%s: %s lacks %s", who, libpython, missing);
-            return -1;
-        }
-    }
+    return 0;
+}
+
+/* Start the probed Python p, whose libpython is loaded (py), in this process; 0, or -1 with msg. */
+static int start_interpreter(const struct probe *p, const char *who, char *msg, size_t n)
+{
     started = 1;
     /* as `python -E`: the probe ran it so, and PYTHONHOME or PYTHONPATH meant for another Python
      * would make the start fail (a fatal error ends the process) or import foreign modules */
     *py.IgnoreEnvironmentFlag = 1;
     static wchar_t *program;         /* Python keeps the pointer */
-    program = py.DecodeLocale(p.executable, NULL);
+    program = py.DecodeLocale(p->executable, NULL);
     if (program) py.SetProgramName(program);  /* its prefix, and a virtual environment's site-packages */
     py.InitializeEx(0);              /* 0: the host keeps its signal handlers */
+    char why[700];
     int ok = numpy_imports(why, sizeof why);
     py.SaveThread();                 /* the GIL is taken by each call (PyGILState_Ensure) */
     if (!ok) {
         snprintf(msg, n, "%s cannot import numpy (%s): install it (%s -m pip install numpy)", who, why,
-                 p.executable);
+                 p->executable);
         return -1;
     }
     snprintf(running, sizeof running, "runs in %s", who);
     if (getenv("PYTHONHOME") || getenv("PYTHONPATH"))
         snprintf(notice, sizeof notice, "PYTHONHOME and PYTHONPATH are not used: the FMU runs %s with its own "
                  "prefix and site-packages; to run another Python, set %s", who, PYTHON_ENV);
-    else if (p.minor > PYTHON_MAX_MINOR)
+    else if (p->minor > PYTHON_MAX_MINOR)
         snprintf(notice, sizeof notice, "%s is newer than the Pythons the FMU was tested with (3.%d to 3.%d)", who,
                  PYTHON_MIN_MINOR, PYTHON_MAX_MINOR);
     return 0;
+}
+
+/* Put a Python with numpy into the process; 0, or -1 with the message in msg. */
+static int start_python(const char *resources, char *msg, size_t n)
+{
+    static struct choice c;          /* (large: under the lock) */
+    memset(&c, 0, sizeof c);
+    if (find_in_process(&c, msg, n)) return -1;
+    c.has_named = named_python(resources, c.named, sizeof c.named, c.where, sizeof c.where);
+    if (c.in_process && py.IsInitialized()) return use_running(&c, msg, n);
+    if (choose_executable(&c, msg, n)) return -1;
+
+    static struct probe p;
+    char why[700], who[PATH_MAX + 200], libpython[PATH_MAX];
+    if (probe_python(c.exe, &p, why, sizeof why)) {
+        snprintf(msg, n, "Python %s (%s) cannot be used: %s. Choose another with %s", c.exe, c.where, why,
+                 PYTHON_ENV);
+        return -1;
+    }
+    snprintf(who, sizeof who, "Python %d.%d.%d (%s, %s)", p.major, p.minor, p.micro, p.executable, c.where);
+    if (check_probe(&p, who, libpython, sizeof libpython, msg, n)) return -1;
+    if (c.in_process) {
+        char a[PATH_MAX], b[PATH_MAX];
+        if (!realpath(c.loaded, a) || !realpath(libpython, b) || strcmp(a, b) != 0) {
+            snprintf(msg, n, "this process has loaded %s, which is not the libpython of %s: preload that one, "
+                     "or none", c.loaded, who);
+            return -1;
+        }
+    } else {
+        started = 1;
+        void *lib = dlopen(libpython, RTLD_NOW | RTLD_GLOBAL);     /* global: extension modules need it */
+        if (!lib) {
+            snprintf(msg, n, "%s: cannot load %s (%s); choose another Python with %s", who, libpython, dlerror(),
+                     PYTHON_ENV);
+            return -1;
+        }
+        const char *missing = resolve_python(lib);
+        if (missing) {
+            snprintf(msg, n, "%s: %s lacks %s; choose another Python with %s", who, libpython, missing,
+                     PYTHON_ENV);
+            return -1;
+        }
+    }
+    return start_interpreter(&p, who, msg, n);
 }
 
 static void *open_stock(bind_fn *bind, char *msg, size_t n)
@@ -509,16 +582,20 @@ static void *open_stock(bind_fn *bind, char *msg, size_t n)
         return NULL;
     }
     const char *slash = strrchr(self.dli_fname, '/');
-    snprintf(path, sizeof path, "%.*s%s", slash ? (int)(slash - self.dli_fname + 1) : 0, self.dli_fname,
-             STOCK_LIBRARY);
+    if (!format_path(path, sizeof path, "%.*s%s", slash ? (int)(slash - self.dli_fname + 1) : 0, self.dli_fname,
+                     STOCK_LIBRARY)) {
+        snprintf(msg, n, "the folder of the FMU's binary (%s) is too long a path: unpack the FMU closer to /",
+                 self.dli_fname);
+        return NULL;
+    }
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
-        snprintf(msg, n, "cannot load pythonfmu's library %s: %s", path, dlerror());
+        snprintf(msg, n, "cannot load pythonfmu's library %s (%s): unpack the whole FMU again", path, dlerror());
         return NULL;
     }
     const char *missing = bind(lib);
     if (missing) {
-        snprintf(msg, n, "pythonfmu's library %s lacks %s", path, missing);
+        snprintf(msg, n, "pythonfmu's library %s lacks %s: unpack the whole FMU again", path, missing);
         return NULL;
     }
     return lib;
@@ -529,8 +606,8 @@ void *load_pythonfmu(const char *resources, bind_fn *bind, log_fn *log, void *ho
     char msg[MSG] = "";
     /* pythonfmu's library reads its module's name there, and crashes the host without it */
     char module[PATH_MAX];
-    snprintf(module, sizeof module, "%s/slavemodule.txt", resources ? resources : "");
-    if (!resources || access(module, R_OK) != 0) {
+    if (!resources || !format_path(module, sizeof module, "%s/slavemodule.txt", resources) ||
+        access(module, R_OK) != 0) {
         snprintf(msg, sizeof msg, "camless-fmu: the FMU's resources (%s) lack slavemodule.txt: give the location "
                  "of the resources folder of the whole unpacked FMU", resources ? resources : "none given");
         log(host, LOG_ERROR, msg);
@@ -564,7 +641,6 @@ void *load_pythonfmu(const char *resources, bind_fn *bind, log_fn *log, void *ho
     }
     return out;
 }
-
 void *library_symbol(void *library, const char *name)
 {
     return dlsym(library, name);
