@@ -54,7 +54,7 @@ def compile_c(name: str, dest: Path) -> Path:
     if cc is None:
         pytest.skip("no C compiler")
     exe = Path(dest) / name
-    subprocess.run([cc, "-O2", "-Wall", "-Werror", "-I", str(fmi_headers()), "-o", str(exe),
+    subprocess.run([cc, "-O2", "-Wall", "-Werror", "-pthread", "-I", str(fmi_headers()), "-o", str(exe),
                     str(TESTS / "c" / f"{name}.c"), "-ldl"], check=True)
     return exe
 

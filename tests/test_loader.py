@@ -357,6 +357,28 @@ def test_the_named_python_runs_from_the_variable_or_the_resource_file(importers,
     assert any(f"runs in Python {minor}." in m and f"resources/{_define('PYTHON_FILE')}" in m for s, m in logs), logs
 
 
+@pytest.mark.slow
+def test_fmus_instantiated_at_once_in_threads_start_one_python(fmu_dir, tmp_path):
+    """Each FMU carries its own copy of the loader. Four (four unpacked copies of one FMU)
+    instantiated at the same moment in four threads of a native host, before any Python runs:
+    one Python is started, once, and each FMU gets its instance. (With a lock per copy alone the
+    host died: a segmentation fault or "Fatal Python error" in every run.)"""
+    host = hostkit.compile_c("fmi2_threads", tmp_path)
+    args = []
+    for k in range(4):
+        folder = hostkit.unzip(fmu_dir / f"{MODEL}.fmu", tmp_path / f"copy{k}")
+        model, guid, _ = hostkit.model_info(folder)
+        args += [str(folder), model, guid]
+    env = _clean_env(PATH=f"{_own_minor().parent}:/usr/bin:/bin")
+    for _ in range(3):
+        p = subprocess.run([str(host), *args], capture_output=True, text=True, timeout=300, env=env)
+        assert p.returncode == 0, (p.returncode, p.stderr[-2000:])
+        assert p.stdout.split("\n")[:4] == [f"{MODEL} instance"] * 4, (p.stdout, p.stderr[-2000:])
+        logs = [(int(s), m) for s, m in re.findall(r"^\[\w+ status (\d)\] (.*)$", p.stderr, re.M)]
+        # one message: the copy that started the Python says which (the others found it running)
+        assert len(logs) == 1 and logs[0][0] == 0 and "the FMU runs in Python" in logs[0][1], logs
+
+
 # -- what the loader does: Python hosts -------------------------------------------------------------------
 FMPY_HOST = without_the_project() + """
 import sys

@@ -47,7 +47,8 @@ typedef const char *bind_fn(void *library);
  * pythonfmu's library, loaded into a process that runs a Python with numpy, or NULL after one
  * error message. resources: the FMU's resources folder (or NULL); verbose: also log which
  * Python the loader started (nothing in a Python host). Thread-safe; the Python is found and
- * started once per process.
+ * started once per process, also where several FMUs (each with its own copy of the loader) are
+ * instantiated at once.
  */
 void *load_pythonfmu(const char *resources, bind_fn *bind, log_fn *log, void *host, int verbose);
 

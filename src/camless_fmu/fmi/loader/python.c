@@ -189,7 +189,7 @@ static int probe_python(const char *exe, struct probe *p, char *err, size_t n)
         snprintf(err, n, "%s", strerror(rc));
         return -1;
     }
-    static char out[16384];   /* under the loader's lock */
+    static char out[16384];   /* under the loaders' lock */
     int status;
     int timed_out = read_child(pid, fd[0], out, sizeof out, &status);
     close(fd[0]);
@@ -601,6 +601,33 @@ static void *open_stock(bind_fn *bind, char *msg, size_t n)
     return lib;
 }
 
+/* a Python runs in this process (a Python host, or one the loader of another FMU started) */
+static int python_running(void)
+{
+    int (*is_initialized)(void);
+    *(void **)&is_initialized = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    return is_initialized && is_initialized();
+}
+
+/* start_python, once per process however many FMUs start at once. Each FMU carries its own copy
+ * of the loader, with its own statics and lock: FMUs instantiated at once in several threads
+ * would each start the interpreter. Until one runs, the copies serialise on the lock they all
+ * share, stderr's (held for the start alone, once per process; no Python thread exists then
+ * that could wait for it). A copy that waited finds the Python running and uses it. */
+static int start_python_once(const char *resources, char *msg, size_t n)
+{
+    if (!python_running()) {
+        flockfile(stderr);
+        if (!python_running()) {
+            int rc = start_python(resources, msg, n);
+            funlockfile(stderr);
+            return rc;
+        }
+        funlockfile(stderr);         /* another FMU's loader started it meanwhile */
+    }
+    return start_python(resources, msg, n);
+}
+
 void *load_pythonfmu(const char *resources, bind_fn *bind, log_fn *log, void *host, int verbose)
 {
     char msg[MSG] = "";
@@ -615,7 +642,7 @@ void *load_pythonfmu(const char *resources, bind_fn *bind, log_fn *log, void *ho
     }
     pthread_mutex_lock(&lock);
     if (!stock && !failure[0]) {
-        if (start_python(resources, msg, sizeof msg) == 0)
+        if (start_python_once(resources, msg, sizeof msg) == 0)
             stock = open_stock(bind, msg, sizeof msg);
         if (!stock && started)      /* a Python was loaded or started: the outcome is final */
             snprintf(failure, sizeof failure, "%s", msg);
