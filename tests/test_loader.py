@@ -362,14 +362,15 @@ def test_fmus_instantiated_at_once_in_threads_start_one_python(fmu_dir, tmp_path
     """Each FMU carries its own copy of the loader. Four (four unpacked copies of one FMU)
     instantiated at the same moment in four threads of a native host, before any Python runs:
     one Python is started, once, and each FMU gets its instance. (With a lock per copy alone the
-    host died: a segmentation fault or "Fatal Python error" in every run.)"""
+    host died: a segmentation fault or "Fatal Python error" in every run.) The Python named is
+    the one the first copy started: the others use it without a word."""
     host = hostkit.compile_c("fmi2_threads", tmp_path)
     args = []
     for k in range(4):
         folder = hostkit.unzip(fmu_dir / f"{MODEL}.fmu", tmp_path / f"copy{k}")
         model, guid, _ = hostkit.model_info(folder)
         args += [str(folder), model, guid]
-    env = _clean_env(PATH=f"{_own_minor().parent}:/usr/bin:/bin")
+    env = _clean_env(CAMLESS_FMU_PYTHON=str(_own_minor()))
     for _ in range(3):
         p = subprocess.run([str(host), *args], capture_output=True, text=True, timeout=300, env=env)
         assert p.returncode == 0, (p.returncode, p.stderr[-2000:])
@@ -424,6 +425,8 @@ def test_an_fmpy_host_runs_its_own_python_and_says_a_named_one_is_not_used(unpac
     warnings = [m for s, m in logs if s == 1]
     assert len(warnings) == 1 and "CAMLESS_FMU_PYTHON=/nonexistent/python3 is not used" in warnings[0], logs
     assert not [m for s, m in logs if "camless-fmu:" in m and s == 0], logs      # nothing to say of the host's
+    p, logs, value = run_fmpy(unpacked(2), CAMLESS_FMU_PYTHON=sys.executable)      # the host's own: no word
+    assert p.returncode == 0 and value and not [m for s, m in logs if s], (logs, p.stderr[-2000:])
 
 
 @pytest.mark.slow

@@ -297,6 +297,24 @@ static int named_python(const char *resources, char *value, size_t n, char *wher
     return 1;
 }
 
+/* the real path of the folder of path */
+static int folder_of(const char *path, char *out)
+{
+    char dir[PATH_MAX];
+    const char *slash = strrchr(path, '/');
+    if (!slash) return realpath(".", out) != NULL;
+    if (!format_path(dir, sizeof dir, "%.*s", (int)(slash - path), path)) return 0;
+    return realpath(dir[0] ? dir : "/", out) != NULL;
+}
+
+/* the same program in the same folder (a virtual environment is the folder of its python) */
+static int same_program(const char *a, const char *b)
+{
+    char ra[PATH_MAX], rb[PATH_MAX], da[PATH_MAX], db[PATH_MAX];
+    return realpath(a, ra) && realpath(b, rb) && strcmp(ra, rb) == 0 && folder_of(a, da) && folder_of(b, db) &&
+           strcmp(da, db) == 0;
+}
+
 static int loaded_libpython(struct dl_phdr_info *info, size_t size, void *path)
 {
     (void)size;
@@ -395,7 +413,8 @@ static int find_in_process(struct choice *c, char *msg, size_t n)
     return 0;
 }
 
-/* The interpreter running in this process (a Python host) is the FMU's: it must be 3.10 or newer and import numpy. 0, or -1 with msg. */
+/* The interpreter running in this process (a Python host, or the one the loader of another FMU
+ * started) is the FMU's: it must be 3.10 or newer and import numpy. 0, or -1 with msg. */
 static int use_running(const struct choice *c, char *msg, size_t n)
 {
     started = 1;
@@ -418,9 +437,14 @@ static int use_running(const struct choice *c, char *msg, size_t n)
                  exe[0] ? exe : "the host", why);
         return -1;
     }
-    if (c->has_named)
-        snprintf(notice, sizeof notice, "%s is not used: this process already runs Python %s (%s), and a "
-                 "process holds one Python", c->where, version, exe[0] ? exe : "the host");
+    if (c->has_named) {             /* no word where it is the one named (another FMU started it) */
+        char named[PATH_MAX] = "";
+        if (is_libpython(c->named)) executable_of(c->named, named, sizeof named);
+        else format_path(named, sizeof named, "%s", c->named);
+        if (!named[0] || !exe[0] || !same_program(named, exe))
+            snprintf(notice, sizeof notice, "%s is not used: this process already runs Python %s (%s), and a "
+                     "process holds one Python", c->where, version, exe[0] ? exe : "the host");
+    }
     return 0;
 }
 
