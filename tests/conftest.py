@@ -112,6 +112,16 @@ def fmu_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def fmu3_dir(tmp_path_factory):
+    """The FMI 3.0 FMUs, built once per session (tests/test_fmi3.py builds its own through the CLI)."""
+    from camless_fmu.fmi.build import build_fmus
+
+    d = tmp_path_factory.mktemp("fmi3")
+    build_fmus(d, fmi=3)
+    return d
+
+
+@pytest.fixture(scope="session")
 def fmu(fmu_dir):
     return lambda name: str(fmu_dir / f"{name}.fmu")
 

@@ -2,7 +2,8 @@
 view of the machine without a given libpython, and the Jacobi plan of the five-FMU actuator.
 
 * :func:`compile_c` builds a host of ``tests/c`` with the system's C compiler and the FMI headers
-  fmpy ships.
+  fmpy ships; :func:`clean_env` is this process's environment without what steers a Python or
+  the FMUs' loader.
 * :func:`interpreters` finds one Python per minor version, 3.10 to 3.13, among pyenv's versions,
   ``/usr/bin`` and this session's own; :func:`host_python` makes (once, in :data:`HOSTS`) a
   virtual environment of one with numpy and fmpy (fmpy without its optional dependencies: the
@@ -57,6 +58,17 @@ def compile_c(name: str, dest: Path) -> Path:
     subprocess.run([cc, "-O2", "-Wall", "-Werror", "-pthread", "-I", str(fmi_headers()), "-o", str(exe),
                     str(TESTS / "c" / f"{name}.c"), "-ldl"], check=True)
     return exe
+
+
+#: what chooses or steers the Python an FMU runs (the loader, camless_fmu, the interpreter)
+STEERING = ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH", "CAMLESS_FMU_PYTHON", "CAMLESS_FMU_PURE")
+
+
+def clean_env(**extra) -> dict:
+    """This process's environment without :data:`STEERING`, with ``extra``."""
+    env = {k: v for k, v in os.environ.items() if k not in STEERING}
+    env.update(extra)
+    return env
 
 
 def unzip(fmu, dest) -> Path:

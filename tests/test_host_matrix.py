@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 
 import numpy as np
@@ -36,13 +37,6 @@ SYSTEM = "/usr/bin/python3"
 SCRIPT = hostkit.TESTS / "hosts" / "fmpy_cosim.py"
 #: the figures of each run, for the comparison of the two step paths
 RUNS: dict = {}
-
-
-def _env(**extra):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "CAMLESS_FMU_PURE",
-                                                              "CAMLESS_FMU_PYTHON", "LD_PRELOAD")}
-    env.update(extra)
-    return env
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +72,7 @@ def no_311(tmp_path_factory):
 
 def _run_fmpy(python, plan, out, view=None, **env):
     cmd = [str(python), str(SCRIPT), str(plan["json"]), str(out)]
-    kw = dict(capture_output=True, text=True, timeout=600, env=_env(**env))
+    kw = dict(capture_output=True, text=True, timeout=600, env=hostkit.clean_env(**env))
     p = hostkit.without(*view[:1], cmd, view[1], **kw) if view else subprocess.run(cmd, **kw)
     assert p.returncode == 0, p.stderr[-3000:]
     return p.stdout.strip().splitlines()[-1]
@@ -131,7 +125,7 @@ def test_c_host_runs_the_actuator_within_the_golden_bands(plan, cosim, tmp_path)
     """The first python3 on PATH (3.11, the compiled step path) runs the FMUs."""
     python = _python("3.11")
     p = subprocess.run([str(cosim), str(plan["text"]), str(tmp_path / "out.csv")], capture_output=True, text=True,
-                       timeout=600, env=_env(PATH=f"{python.parent}:{os.environ['PATH']}"))
+                       timeout=600, env=hostkit.clean_env(PATH=f"{python.parent}:{os.environ['PATH']}"))
     assert p.returncode == 0, p.stderr[-3000:]
     assert "runs in Python 3.11." in p.stderr and "the first python3 on PATH" in p.stderr, p.stderr[-2000:]
     assert hostkit.golden_misses(hostkit.read_signals(tmp_path / "out.csv")) == {}
@@ -145,10 +139,32 @@ def test_fmpy_host_without_libpython311(minor, plan, no_311, tmp_path):
     assert hostkit.golden_misses(hostkit.read_signals(tmp_path / "out.csv")) == {}
 
 
+@pytest.fixture(scope="module")
+def importer(tmp_path_factory):
+    return hostkit.compile_c("fmi2_importer", tmp_path_factory.mktemp("importer"))
+
+
+@pytest.mark.parametrize("which", ["system", "3.11"])
+def test_c_host_with_python311_first_on_path_but_no_libpython311(which, plan, importer, no_311):
+    """The machine of issue 35: a Python 3.11 first on PATH (the system's, whose executable links
+    no libpython, or pyenv's, which does), its libpython unusable. The C host gets one error that
+    names the library and how to choose another Python, and exits 0."""
+    if which == "system" and not (os.path.exists(SYSTEM) and hostkit.python_version(SYSTEM) == (3, 11)):
+        pytest.skip(f"{SYSTEM} is not a Python 3.11")
+    python = hostkit.host_python(SYSTEM) if which == "system" else _python("3.11")
+    fmu = json.loads(plan["json"].read_text())["fmus"][0]
+    cmd = [importer, "-f", fmu["dir"], fmu["id"], fmu["guid"], "2e-05", "1", "-1", "0", fmu["outputs"][0]]
+    p = hostkit.without(no_311[0], cmd, no_311[1], capture_output=True, text=True, timeout=300,
+                        env=hostkit.clean_env(PATH=f"{python.parent}:/usr/bin:/bin"))
+    assert p.returncode == 0 and "returned NULL" in p.stdout, (p.returncode, p.stderr[-2000:])
+    errors = [m for s, m in re.findall(r"^\[c_host status (\d)\] (.*)$", p.stderr, re.M) if s == "3"]
+    assert len(errors) == 1 and "libpython3.11" in errors[0] and "CAMLESS_FMU_PYTHON" in errors[0], p.stderr
+
+
 def test_c_host_without_libpython311(plan, cosim, no_311, tmp_path):
     """A machine with Python 3.12 only (first on PATH): the C host runs the FMUs on it."""
     python = _python("3.12")
-    env = _env(PATH=f"{python.parent}:/usr/bin:/bin")
+    env = hostkit.clean_env(PATH=f"{python.parent}:/usr/bin:/bin")
     p = hostkit.without(no_311[0], [cosim, plan["text"], tmp_path / "out.csv"], no_311[1], capture_output=True,
                         text=True, timeout=600, env=env)
     assert p.returncode == 0, p.stderr[-3000:]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import glob
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -66,7 +67,7 @@ def test_the_import_guide_states_what_the_loader_reads():
 @pytest.fixture(scope="module")
 def loaders(tmp_path_factory):
     """The loader of each FMI version, compiled as the build compiles it, and with every warning
-    an error."""
+    an error (at -O2: some of gcc's warnings need its flow analysis)."""
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         pytest.skip("no C compiler")
     out = {}
@@ -76,7 +77,7 @@ def loaders(tmp_path_factory):
         out[fmi] = tmp_path_factory.mktemp(f"loader{fmi}") / "loader.so"
         out[fmi].write_bytes(data)
         cc = shutil.which("cc") or shutil.which("gcc")
-        subprocess.run([cc, "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", "-I", str(hostkit.fmi_headers()),
+        subprocess.run([cc, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(hostkit.fmi_headers()),
                         "-o", str(out[fmi].with_suffix(".strict.so")), str(binary.LOADER_DIR / "python.c"),
                         str(binary.LOADER_DIR / f"fmi{fmi}.c"), "-ldl"], check=True)
     return out
@@ -135,15 +136,6 @@ def test_without_a_compiler_the_fmu_carries_pythonfmus_library_alone(monkeypatch
 
 
 # -- the archives -------------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def fmu3_dir(tmp_path_factory):
-    from camless_fmu.fmi.build import build_fmus
-
-    d = tmp_path_factory.mktemp("fmi3")
-    build_fmus(d, fmi=3)
-    return d
-
-
 def _build_paths() -> list:
     import fmpy
 
@@ -187,7 +179,7 @@ def test_windows_gets_pythonfmus_dll_and_macos_no_binary(fmu_dir, fmu3_dir):
             with zipfile.ZipFile(fmu) as z:
                 platforms = {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/")}
                 assert z.read(f"binaries/{win}/{fmu.stem}.dll") == stock
-        assert not {p for p in platforms if "darwin" in p}, platforms
+            assert not {p for p in platforms if "darwin" in p}, (fmu.name, platforms)
 
 
 # -- what the loader does: a C host -------------------------------------------------------------------------
@@ -210,18 +202,11 @@ def unpacked(fmu_dir, fmu3_dir, tmp_path):
     return make
 
 
-def _clean_env(**extra) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH",
-                                                              "CAMLESS_FMU_PYTHON", "CAMLESS_FMU_PURE")}
-    env.update(extra)
-    return env
-
-
 def run_c(importers, folder, fmi=2, may_fail=False, **env):
     model, token, vr = hostkit.model_info(folder)
     cmd = [str(importers[fmi])] + (["-f"] if may_fail else []) + [
         str(folder), model, token, repr(20e-6), "40", str(vr[INPUT[0]]), repr(INPUT[1]), *(str(vr[o]) for o in OUTPUTS)]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_clean_env(**env))
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=hostkit.clean_env(**env))
     logs = [(int(s), m) for s, m in (LOG if fmi == 2 else LOG3).findall(p.stderr)]
     rows = [line for line in p.stdout.splitlines() if line[:1].isdigit()]
     return p, logs, rows
@@ -248,6 +233,18 @@ def _too_old():
     return old[-1]
 
 
+def _answering(tmp, shared="1", gil="", libdir="/nonexistent/lib") -> dict:
+    """CAMLESS_FMU_PYTHON naming a program that answers the loader's probe as a CPython 3.12 with
+    numpy would, built with ``Py_ENABLE_SHARED`` ``shared`` and ``Py_GIL_DISABLED`` ``gil``, its
+    libpython in ``libdir``: the builds this machine does not have."""
+    exe = tmp / "python3"
+    answer = ["camless-probe 3 12 1", libdir, "libpython3.12.so.1.0", "libpython3.12.so", shared, gil, str(exe),
+              "numpy 1.26.4"]
+    exe.write_text("#!/bin/sh\nprintf '%s\\n' " + " ".join(shlex.quote(a) for a in answer) + "\n")
+    exe.chmod(0o755)
+    return dict(CAMLESS_FMU_PYTHON=str(exe))
+
+
 #: name -> (environment or a change of the unpacked FMU, words the one error message holds)
 FAILURES = {
     "no Python": (lambda d, tmp: dict(PATH=str(tmp)), ["no Python found", "CAMLESS_FMU_PYTHON", "python3 on PATH"]),
@@ -259,6 +256,13 @@ FAILURES = {
     "a named program that is not a Python": (lambda d, tmp: dict(CAMLESS_FMU_PYTHON=shutil.which("true")),
                                              ["cannot be used", "does not start"]),
     "a Python too old": (lambda d, tmp: dict(CAMLESS_FMU_PYTHON=_too_old()), ["is too old", "3.10 to 3.13"]),
+    "a Python without a shared libpython": (lambda d, tmp: _answering(tmp, shared="0"),
+                                            ["has no shared libpython", "--enable-shared", "CAMLESS_FMU_PYTHON"]),
+    "a free-threaded Python": (lambda d, tmp: _answering(tmp, gil="1"), ["free-threaded", "CAMLESS_FMU_PYTHON"]),
+    "a Python whose libpython is missing": (
+        lambda d, tmp: _answering(tmp),
+        ["its libpython (libpython3.12.so.1.0 in /nonexistent/lib) is missing", "the package libpython3.12",
+         "CAMLESS_FMU_PYTHON"]),
     "a resources folder without pythonfmu's module name": (
         lambda d, tmp: (d / "resources" / "slavemodule.txt").unlink(), ["lack slavemodule.txt"]),
     "pythonfmu's library missing": (
@@ -370,7 +374,7 @@ def test_fmus_instantiated_at_once_in_threads_start_one_python(fmu_dir, tmp_path
         folder = hostkit.unzip(fmu_dir / f"{MODEL}.fmu", tmp_path / f"copy{k}")
         model, guid, _ = hostkit.model_info(folder)
         args += [str(folder), model, guid]
-    env = _clean_env(CAMLESS_FMU_PYTHON=str(_own_minor()))
+    env = hostkit.clean_env(CAMLESS_FMU_PYTHON=str(_own_minor()))
     for _ in range(3):
         p = subprocess.run([str(host), *args], capture_output=True, text=True, timeout=300, env=env)
         assert p.returncode == 0, (p.returncode, p.stderr[-2000:])
@@ -412,7 +416,7 @@ for status, msg in logs:
 def run_fmpy(folder, **env):
     model, guid, vr = hostkit.model_info(folder)
     p = subprocess.run([sys.executable, "-c", FMPY_HOST, str(folder), model, guid, str(vr[INPUT[0]])],
-                       capture_output=True, text=True, timeout=300, env=_clean_env(**env))
+                       capture_output=True, text=True, timeout=300, env=hostkit.clean_env(**env))
     logs = [(int(s), m) for s, m in re.findall(r"^log (\d) (.*)$", p.stdout, re.M)]
     value = re.findall(r"^value (.*)$", p.stdout, re.M)
     return p, logs, value
@@ -483,7 +487,7 @@ def test_a_python_host_without_numpy_gets_one_error_and_goes_on(unpacked):
     model, guid, _ = hostkit.model_info(folder)
     python = _without_numpy()
     p = subprocess.run([str(python), "-I", "-c", CTYPES_HOST, str(folder), model, guid], capture_output=True,
-                       text=True, timeout=300, env=_clean_env())
+                       text=True, timeout=300, env=hostkit.clean_env())
     assert p.returncode == 0, p.stderr[-2000:]
     assert "instance None" in p.stdout
     logs = [(int(s), m) for s, m in re.findall(r"^log (\d) (.*)$", p.stdout, re.M)]

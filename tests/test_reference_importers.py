@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import hostkit
 from camless_fmu.fmi.registry import SPECS
 
 pytestmark = pytest.mark.slow
@@ -29,22 +30,9 @@ FMUSIM = os.environ.get("FMUSIM") or shutil.which("fmusim")
 FMUCHECK = os.environ.get("FMUCHECK")
 
 
-def _plain_env():
-    return {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
-
-
-@pytest.fixture(scope="module")
-def fmu3_dir(tmp_path_factory):
-    from camless_fmu.fmi.build import build_fmus
-
-    d = tmp_path_factory.mktemp("fmi3")
-    build_fmus(d, fmi=3)
-    return d
-
-
 def _fmusim(fmu: Path, out: Path):
     p = subprocess.run([FMUSIM, "--interface-type", "cs", "--output-file", str(out), str(fmu)], capture_output=True,
-                       text=True, timeout=600, env=_plain_env(), cwd=out.parent)
+                       text=True, timeout=600, env=hostkit.clean_env(), cwd=out.parent)
     assert p.returncode == 0, (fmu.name, p.returncode, (p.stdout + p.stderr)[-2000:])
     return np.genfromtxt(out, delimiter=",", names=True)
 
@@ -64,7 +52,7 @@ def test_fmusim_runs_each_fmi2_and_fmi3_fmu_with_its_default_experiment(fmu_dir,
 def test_the_compliance_checker_finds_nothing(fmu_dir, tmp_path):
     out = tmp_path / "fmucheck.txt"
     p = subprocess.run(["bash", str(ROOT / "tools" / "fmucheck.sh"), str(fmu_dir), str(out)], capture_output=True,
-                       text=True, timeout=1800, env=dict(_plain_env(), FMUCHECK=FMUCHECK))
+                       text=True, timeout=1800, env=hostkit.clean_env(FMUCHECK=FMUCHECK))
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
     lines = [line for line in out.read_text().splitlines() if line.endswith("result rows")]
     assert len(lines) == len(SPECS)
