@@ -113,30 +113,33 @@ class CycleHost:
         for src, port, i in self.feeds[c]:
             u[i] = src.y[port]
 
+    def step(self):
+        """One host step of ``h`` under the host's scheme (module docstring)."""
+        h, units, t = self.h, self.units, self.k * self.h
+        if self.scheme == "jacobi":
+            for c in self.order:
+                self._feed(c)
+            for c in self.order:
+                units[c].step(t, h)
+        else:
+            for c in self.order:
+                self._feed(c)
+                units[c].step(t, h)
+        self.k += 1
+
     def cycle(self) -> dict:
         """One engine cycle at the present speed: its figures (module docstring) and its traces
         (``x_v``, ``v_v``, ``x_ref`` per step)."""
-        h, units, order = self.h, self.units, self.order
-        n = int(round(120.0 / (self.rpm * h)))
-        hy, lf, ctl = units["hydraulic"], units["lift"], self.controller
+        n = int(round(120.0 / (self.rpm * self.h)))
+        hy, lf, ctl = self.units["hydraulic"], self.units["lift"], self.controller
         x, v, ref, sat = [], [], [], []
         for _ in range(n):
-            t = self.k * h
-            if self.scheme == "jacobi":
-                for c in order:
-                    self._feed(c)
-                for c in order:
-                    units[c].step(t, h)
-            else:
-                for c in order:
-                    self._feed(c)
-                    units[c].step(t, h)
-            self.k += 1
+            self.step()
             x.append(hy.y["x_v"])
             v.append(hy.y["v_v"])
             ref.append(lf.y["x_v_ref"])
             sat.append(ctl.saturated)
-        return dict(cycle_figures(x, v, ref, h, sat), x_v=x, v_v=v, x_ref=ref)
+        return dict(cycle_figures(x, v, ref, self.h, sat), x_v=x, v_v=v, x_ref=ref)
 
 
 #: samples before the largest error over which ``drive_limited`` is counted (0.6 ms at 20 us)
