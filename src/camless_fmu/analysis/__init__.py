@@ -2,4 +2,4 @@
 
 #: the reports of ``camless-fmu report`` (``camless_fmu.analysis.reports.REPORTS`` implements them)
 REPORT_NAMES = ("controllers", "faults", "force", "eta", "error-models", "coupling", "loops", "robustness", "hosts",
-                "orders", "ablation", "learning")
+                "orders", "ablation", "learning", "margins")

@@ -52,7 +52,13 @@ def controllers_quotes(data: dict) -> dict:
 
 
 #: report -> (the JSON it records, its sentences: ``make(data) -> {part: text}``)
-QUOTES = {"controllers": ("controllers.json", controllers_quotes), "hosts": ("hosts.json", host_quotes)}
+def _margins_quotes(data: dict) -> dict:
+    from camless_fmu.analysis.margins_report import margins_quotes
+    return margins_quotes(data)
+
+
+QUOTES = {"controllers": ("controllers.json", controllers_quotes), "hosts": ("hosts.json", host_quotes),
+          "margins": ("margins.json", _margins_quotes)}
 
 
 def splice_quotes(name: str, out, docs) -> list:

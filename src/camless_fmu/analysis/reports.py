@@ -14,6 +14,8 @@
 * ``robustness``: the controller at its defaults on plants that differ from its model
   (:mod:`camless_fmu.analysis.robustness`).
 * ``learning``: the controller learning from past cycles (:mod:`camless_fmu.analysis.learning_report`).
+* ``margins``: the loop margins of the default controller in every host, at every operating point and
+  plant corner (:mod:`camless_fmu.analysis.margins_report`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from camless_fmu.analysis.quotes import splice_quotes  # noqa: E402
 from camless_fmu.analysis.schedules_report import report_orders  # noqa: E402
 from camless_fmu.analysis.robustness import report_robustness  # noqa: E402
 from camless_fmu.analysis.learning_report import report_learning  # noqa: E402
+from camless_fmu.analysis.margins_report import report_margins  # noqa: E402
 
 __all__ = ["REPORTS", "run_report"]
 
@@ -182,7 +185,8 @@ def report_faults(out: Path, fmu_dir) -> str:
 REPORTS = {"controllers": report_controllers, "faults": report_faults, "force": report_force, "eta": report_eta,
            "error-models": report_error_models, "coupling": report_coupling, "loops": report_loops,
            "robustness": report_robustness, "hosts": report_hosts, "orders": report_orders,
-           "ablation": report_ablation, "learning": report_learning}
+           "ablation": report_ablation, "learning": report_learning,
+           "margins": report_margins}
 assert tuple(REPORTS) == REPORT_NAMES, "camless_fmu.analysis.REPORT_NAMES must list REPORTS"
 
 
@@ -207,11 +211,13 @@ def splice(doc: Path, name: str, text: str, out: Path | None = None) -> bool:
 def run_report(name: str, out="docs/results", fmu_dir="fmus", docs=None) -> Path:
     """Run report ``name`` (or ``all``) into ``out``; splice each report's text, and the
     sentences that quote its figures, into the documents ``docs`` (default: every ``*.md``
-    beside ``out`` and the ``README.md`` above them) that carry its markers."""
+    beside ``out``, the decision records in ``decisions/`` there, and the ``README.md`` above them)
+    that carry its markers."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     docs = ([Path(d) for d in docs] if docs is not None
-            else sorted(out.parent.glob("*.md")) + [out.parent.parent / "README.md"])
+            else sorted(out.parent.glob("*.md")) + sorted((out.parent / "decisions").glob("*.md"))
+            + [out.parent.parent / "README.md"])
     names = list(REPORTS) if name == "all" else [name]
     for n in names:
         if n not in REPORTS:
