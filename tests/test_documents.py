@@ -24,7 +24,8 @@ from camless_fmu.analysis.quotes import QUOTES
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
-DOCUMENTS = [ROOT / "README.md", ROOT / "CHANGELOG.md"] + sorted((ROOT / "docs").glob("*.md"))
+DOCUMENTS = ([ROOT / "README.md", ROOT / "CHANGELOG.md"] + sorted((ROOT / "docs").glob("*.md"))
+             + sorted((ROOT / "docs" / "decisions").glob("*.md")))
 #: the headline runs (the events in every host, the controllers)
 EVENTS = ("hosts.json", "controllers.json")
 #: written by no command -> the recorded runs its closed-loop figures must come from
