@@ -32,6 +32,7 @@ position surface            s = lambda^2 e_x + 2 lambda e_v + e_a:    ``outer_su
                             tracks the position (Fig. 10), (62)
                             tracks the velocity
 inner integral              + kappa int(e) in the inner surface       ``integral_inner``, 5.3
+feed-forward reference      the smooth part differenced (inner law)   ``inner_ff_reference``, 5.4
 branch from the play        q from the demand against a play          ``branch_from_play``, 5.3
                             operator with a deadband
 disturbance observer        lumped flow disturbance, cancelled        ``disturbance_observer``, 5.8
@@ -41,22 +42,18 @@ load model                  fed forward with the gas model's decay   ``load_mode
 hold                        a closing servo opening holds the seated  ``hold``, 5.7, 5.10
                             valve, with its own gain and integral
 set-down                    a valve still open after the event        ``set_down``, 5.7
-                            follows a virtual landing reference;
-                            the closing stroke aims 10 um above the   ``landing_margin``
-                            seat so that the set-down lands it
+                            follows a virtual landing reference
+landing margin              the closing stroke aims above the seat    ``landing_margin``, 5.7
 delay compensation          the host's loop delay found from the      ``delay_compensation``, 5.7
                             signals, the state predicted over it
 gas feed-forward            the modelled gas force fed forward        ``gas_feedforward``, 5.4
-learning                    a correction of the reference learned     ``learning``, 5.11
-                            from the error of past events
+learning                    a correction learned from past events     ``learning``, 5.11
 ==========================  ========================================  ==================
 
-A sample (:meth:`CascadeController.sample`) runs, in order: the estimates (pressure, valve
-acceleration, lift-off, disturbance), the reference and the state re-timed over the loop
-delay, the phase of the valve event (:class:`HoldPhase`, :class:`ChargePhase`,
-:class:`EventPhase`, :class:`SetDownPhase`: each with its entry condition and its flow), the
-inversion block and the inner law; with ``learning``, the correction learned from past events is
-added to the reference before the phase's law (:mod:`camless_fmu.physics.learning`).
+A sample (:meth:`CascadeController.sample`) runs: the estimates, the reference and the state
+re-timed over the loop delay, the learned correction (``learning``), the phase of the valve event
+(:mod:`camless_fmu.physics.phases`: each with its entry condition and its flow), the inversion
+block and the inner law.
 """
 
 from __future__ import annotations
@@ -120,6 +117,12 @@ class CascadeController(Sampled):
     _PARTS = ("learner",)
 
     @property
+    def hold_rule(self) -> tuple:
+        """The rule of the hold under way (or the last): the branch rule (``hold_branch``'s values),
+        the samples after which it settles (-1: never), the switching term's ramp [V a sample]."""
+        return self._hb, self.settle_now, self._ramp_now
+
+    @property
     def dob_state(self):
         return self.dob.get_state()
 
@@ -169,6 +172,8 @@ class CascadeController(Sampled):
         self.x_sk_ref = m.x_sk_null + Q / m.K_q
         x_ref = self.x_sk_ref / m.W
         self.x_p_ref = x_ref
+        if not self.on.ff_reference:
+            return self.inner(x_ref, s.x_p, s.v_p)       # (42): the differences of the whole reference
         return self.inner(x_ref, s.x_p, s.v_p, (m.x_sk_null + Q_ff / m.K_q) / m.W)
 
     # -- estimates -----------------------------------------------------------------------------
@@ -375,10 +380,10 @@ class CascadeController(Sampled):
             s_i = lambda e + (v_ref - v_p) + kappa int(e)
             u = (lambda v_ref + a_ref + kappa e - G A_n x + eta s_i) / (G B_n)
 
-        then the hysteresis switching term and the voltage limits (:meth:`_drive`). ``x_ff`` is
-        the feed-forward part of the reference: its backward differences give the reference
-        velocity and acceleration (differencing the feedback part would amplify the
-        measurement content of the outer loop). Default: ``x_ref`` itself.
+        then the switching term and the voltage limits (:meth:`_drive`). The reference velocity
+        and acceleration are backward differences of ``x_ff``: ``x_ref`` itself, as (42) prints it,
+        or (``inner_ff_reference``) its feed-forward part, the smooth inversion of the outer law
+        along the profile.
         """
         g, m, p, Ts = self.g, self._m, self._p, self.Ts
         x_ff = x_ref if x_ff is None else x_ff
@@ -400,16 +405,11 @@ class CascadeController(Sampled):
 
     def _integrate_inner(self, e: float, on: bool = True):
         """The inner integral (docs/model.md 5.3, 5.10): in flight at the rate of the surface;
-        while holding the seated valve a separate integral runs only while the servo has
-        drifted more than half the hold opening towards opening (a stroke-gain error that would
-        open the held servo and lift the valve) or more than the hold opening towards closing
-        (a hold that deep leaves the next lift-off a deeper chamber to charge), at
-        ``hold_integral`` of the rate in flight. Between the two it stands still: the drive
-        holds the rising branch, so a correction towards closing crosses the hysteresis play,
-        and an integral that reversed within the band would hunt through it (with
-        ``hold_settle``, once held that long, ``held`` samples, it runs there too: 5.11). Dropped
-        when the hold ends (the error it corrects is that of the hold). Frozen at a voltage limit;
-        with ``on`` false (no inner integral) only the count ``held`` runs."""
+        while holding, the hold integral, at ``hold_integral`` of that rate, only while the servo
+        has drifted more than half the hold opening towards opening or more than the hold opening
+        towards closing (between the two an integral would hunt through the play; with
+        ``hold_settle``, once ``held`` that long, there too: 5.11). Dropped when the hold ends,
+        frozen at a voltage limit; with ``on`` false (no inner integral) only ``held`` counts."""
         g = self.g
         self.held = self.held + 1 if self.holding else 0     # counted with the integral off too (hold_branch 3)
         if self.saturated or not on:

@@ -11,6 +11,7 @@ cdef class LawGains:
 cdef class Additions:
     cdef public bint position_surface, inner_integral, branch_from_play, disturbance_observer, charge
     cdef public bint load_capture, load_model, hold, set_down, delay_compensation, gas_feedforward, pressure_observer, learning
+    cdef public bint ff_reference
 
 cdef class SampleData:
     cdef public bint rest

@@ -70,7 +70,10 @@ class Additions:
         self.set_down = on and p.set_down
         self.delay_compensation = on and p.delay_compensation
         self.gas_feedforward = on and p.gas_feedforward
-        self.pressure_observer = on and p.accel_estimate == 0
+        self.ff_reference = on and p.inner_ff_reference
+        # how the valve's acceleration is estimated is not an addition: the printed law needs it
+        # as a state and does not say how it is found, so it is a choice for the paper's law too
+        self.pressure_observer = p.accel_estimate == 0
         self.learning = on and p.learning
 
 

@@ -6,7 +6,7 @@ import dataclasses
 import math
 from dataclasses import field, fields
 
-__all__ = ["ParameterError", "P", "describe", "with_overrides"]
+__all__ = ["ParameterError", "P", "P_default", "describe", "with_overrides"]
 
 
 class ParameterError(ValueError):
@@ -19,6 +19,13 @@ def P(default, unit: str, lo: float, hi: float, description: str, source: str = 
     return field(default=default, metadata=dict(unit=unit, min=lo, max=hi, lo_open=lo_open,
                                                 description=description, source=source,
                                                 kind=kind))
+
+
+def P_default(record_type, name: str, default):
+    """The parameter ``name`` of ``record_type`` with another default, for a record that derives
+    from it: the unit, range, description and source stay declared once, where ``record_type``
+    declares them."""
+    return field(default=default, metadata=record_type.__dataclass_fields__[name].metadata)
 
 
 class _Checked:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from camless_fmu.physics.params.base import P, ParameterError, _Checked
+from camless_fmu.physics.params.base import P, P_default, ParameterError, _Checked
 from camless_fmu.physics.params.plant import HydraulicParams, PiezoElectricalParams, ServoValveParams
 
 __all__ = ["ControllerParams", "PIDParams", "ControllerModel"]
@@ -17,8 +17,8 @@ class _DriveParams(_Checked):
     Ts: float = P(20e-6, "s", 0, 1e-2, "sampling time", "paper", lo_open=True)
     hysteresis_compensation: bool = P(True, "", 0, 1, "switching term a(-1)^q / b on or off", kind="bool")
     branch_deadband: float = P(0.2, "", 0, 10, "reversal of the demanded P-layer voltage, in units of a/b, that flips q")
-    gas_feedforward: bool = P(False, "", 0, 1, "feed forward the modelled gas force (the gas model of the "
-                             "controller; off: the load is found at lift-off by the observer)", kind="bool")
+    gas_feedforward: bool = P(False, "", 0, 1, "feed forward the modelled gas force, the controller's own model of "
+                             "the load (the cascade by default finds the load at lift-off instead)", kind="bool")
     hold_opening: float = P(0.0075e-3, "m", 0, 1e-2,
                             "closing servo opening commanded while the reference rests at zero lift "
                             "(holds the valve on its seat)")
@@ -62,7 +62,7 @@ class ControllerParams(_DriveParams):
     lambda_inner: float = P(2.0e4, "1/s", 0, 1e9, "lambda of the inner sliding surface", lo_open=True)
     integral_inner: float = P(1.0, "", 0, 10, "integral term of the inner surface, in units of lambda^2/4 (0: none)")
     accel_estimate: int = P(1, "", 0, 1, "valve acceleration for the outer surface: 0 pressure observer, "
-                            "1 backward difference of the measured velocity", kind="int")
+                            "1 backward difference of the measured velocity (with paper_law too)", kind="int")
     omega_observer: float = P(1.0e4, "rad/s", 0, 1e6, "poles of the (velocity, pressure) observer", lo_open=True)
     observer_flow: int = P(1, "", 0, 1, "flow driving the observer: 0 the commanded Q_th, 1 the measured servo position",
                            kind="int")
@@ -82,6 +82,10 @@ class ControllerParams(_DriveParams):
     liftoff_lag_exponent: float = P(0.4, "", 0, 2, "the charge rate falls as (1 + n_v)^-exponent with the "
                                     "measurement's extra lag n_v (samples)")
     liftoff_pull: float = P(3.0, "", 0, 1e3, "samples over which the seated pressure is pulled to its rising target", lo_open=True)
+    inner_ff_reference: bool = P(True, "", 0, 1, "the inner law's reference velocity and acceleration from the "
+                                 "feed-forward part of its reference (the outer law along the profile, inverted); "
+                                 "off: the backward differences of the whole reference, as eq. (42) prints them "
+                                 "(docs/model.md 5.4)", kind="bool")
     inner_accel_ff: float = P(1.0, "", 0, 1, "weight of the differenced reference acceleration in the inner law")
     hold_integral: float = P(1.0, "", 0, 1, "rate of the inner integral while the seated valve is held and "
                              "the servo has drifted more than half the hold opening towards opening or more than "
@@ -89,15 +93,16 @@ class ControllerParams(_DriveParams):
     hold_settle: float = P(0.0, "s", 0, 1, "time into the hold after which the hold integral runs within its band "
                            "too (0: never): a dwell long enough then ends with the servo where the hold puts it, "
                            "the same state every cycle, which the learning needs under Jacobi (with hold_branch = "
-                           "1; docs/model.md 5.11 measures what it costs)")
+                           "1; docs/model.md 5.11)")
     hold_ramp: float = P(0.0, "s", 0, 1, "time over which the hysteresis switching term moves to its branch "
                          "while the seated valve is held (0: at once): the flip to the rising branch at the start "
                          "of the hold, a 2 a/b voltage step, becomes a ramp (docs/model.md 5.11)")
     eta_hold: float = P(1.0e5, "1/s", 0, 1e9, "eta of the inner law while the seated valve is held (a quiet "
                         "drive: the hold needs no fast correction)", lo_open=True)
-    paper_law: bool = P(False, "", 0, 1, "run eqs. (35) and (62) as printed, with only the sign and misprint "
-                        "corrections of docs/model.md, and every addition below off (method still selects "
-                        "Backward or Forward Euler)", kind="bool")
+    paper_law: bool = P(False, "", 0, 1, "run eqs. (35) and (62) as printed, with only the corrections of the "
+                        "deviation table of docs/model.md, and every addition off; what the printed law leaves "
+                        "open still applies: method, the drive limits V_min and V_max, power_on_start and "
+                        "accel_estimate", kind="bool")
     outer_surface: int = P(1, "", 0, 1, "outer sliding surface: 0 the velocity surface of (62), lambda e_v + e_a; "
                            "1 the position surface lambda^2 e_x + 2 lambda e_v + e_a (docs/model.md 5.4)", kind="int")
     hold: bool = P(True, "", 0, 1, "hold the seated valve with a closing servo opening while the reference rests "
@@ -151,7 +156,7 @@ class PIDParams(_DriveParams):
     for it (off, its error doubles; docs/results.md).
     """
 
-    gas_feedforward: bool = P(True, "", 0, 1, "feed forward the modelled gas force", kind="bool")
+    gas_feedforward: bool = P_default(_DriveParams, "gas_feedforward", True)
     kp_outer: float = P(3.0e3, "1/s", 0, 1e9, "outer P gain: velocity command per position error")
     ki_outer: float = P(0.0, "1/s2", 0, 1e12, "outer I gain")
     kd_outer: float = P(0.3, "", 0, 1e6, "outer D gain on the velocity error")
@@ -159,11 +164,9 @@ class PIDParams(_DriveParams):
     ki_inner: float = P(200.0, "1/s", 0, 1e9, "inner I gain")
     kd_inner: float = P(0.0, "s", 0, 1e3, "inner D gain")
     # the PID outer law has no acceleration feedback: a shallower hold and a faster set-down
-    # land it in every schedule (measured over 5000-8000 rpm, 3 cycles)
-    hold_opening: float = P(0.005e-3, "m", 0, 1e-2,
-                            "closing servo opening commanded while the reference rests at zero lift "
-                            "(holds the valve on its seat)")
-    landing_speed: float = P(0.05, "m/s", 0, 10, "speed at which a valve still open after the event is set down")
+    # (the PID-PID rows of report hosts land under both schemes with these)
+    hold_opening: float = P_default(_DriveParams, "hold_opening", 0.005e-3)
+    landing_speed: float = P_default(_DriveParams, "landing_speed", 0.05)
 
 
 _PZ, _SV, _HY = PiezoElectricalParams(), ServoValveParams(), HydraulicParams()

@@ -38,6 +38,7 @@ cdef class ControllerParamsView(StageView):
     cdef public double eta_outer, lambda_outer, integral_outer, eta_inner, lambda_inner, integral_inner, omega_observer, omega_dob
     cdef public double landing_margin, landing_height, dob_lag_exponent, dob_limit, liftoff_lift, liftoff_lag_exponent, liftoff_pull, inner_accel_ff, hold_integral, eta_hold, hold_settle, hold_ramp
     cdef public bint disturbance_observer, dob_in_landing, paper_law, hold, set_down, load_capture, load_model
+    cdef public bint inner_ff_reference
     cdef public long outer_surface, learning_lead
     cdef public bint learning
     cdef public double learning_gain, learning_cutoff, learning_forgetting, learning_limit, learning_landing_margin, learning_charge, learning_settle
