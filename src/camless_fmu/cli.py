@@ -63,8 +63,7 @@ def cmd_build_container(a):
     from camless_fmu.cosim.system import default_system
 
     fmus = _ensure(_fmus(a))
-    out = build_container(default_system(fmus, controller=a.controller), a.output or fmus / "CamlessActuator.fmu")
-    print(out)
+    print(build_container(default_system(fmus, controller=a.controller), a.output or fmus / "CamlessActuator.fmu"))
     return 0
 
 
@@ -176,8 +175,7 @@ def cmd_export_ssp(a):
     from camless_fmu.studies.runner import prepare_run
 
     run = prepare_run(a.scenario, _overrides(a.set), _fmus(a))
-    out = write_ssp(run.system, a.output or f"{run.scenario.name}.ssp", run.ports)
-    print(out)
+    print(write_ssp(run.system, a.output or f"{run.scenario.name}.ssp", run.ports))
     return 0
 
 
@@ -188,15 +186,12 @@ def _interrupted(out) -> int:
 
 
 def _points_status(n: int, failed: list, what: str, allow: bool) -> int:
-    """Exit status of a sweep or a Monte-Carlo run of ``n`` points with the rows ``failed``:
-    1 when every point failed, or some did without ``--allow-failures``; each failure listed."""
-    more = [f"  ... and {len(failed) - 20} more (the table lists them all)"] if len(failed) > 20 else []
-    print("\n".join([f"  failed: {line}" for line in failed[:20]] + more), file=sys.stderr, end="\n" if failed else "")
-    if failed and (len(failed) == n or not allow):
-        print(f"error: {'every one' if len(failed) == n else len(failed)} of the {n} {what} failed"
-              + ("" if len(failed) == n else " (--allow-failures: exit 0 when some fail)"), file=sys.stderr)
-        return 1
-    return 0
+    """Print :func:`~camless_fmu.studies.sweep.failures` on stderr; its exit status."""
+    from camless_fmu.studies.sweep import failures
+
+    text, status = failures(n, failed, what, allow)
+    print(text, file=sys.stderr, end="")
+    return status
 
 
 def cmd_sweep(a):
@@ -250,6 +245,14 @@ def cmd_report(a):
     return 0
 
 
+def cmd_loop(a):
+    from camless_fmu.studies.cycles import cycles_table, run_loop
+
+    r = run_loop(a.cycles, a.scheme, a.order, a.rpm, _overrides(a.set), a.json)
+    print(cycles_table(r["cycles"], a.scheme, r["order"]) + (f"\nfigures    {a.json}" if a.json else ""))
+    return 0
+
+
 def cmd_kit(a):
     from camless_fmu.analysis.kits import build_kits
 
@@ -258,18 +261,11 @@ def cmd_kit(a):
 
 
 def cmd_check_import(a):
-    from camless_fmu.analysis.kits import check_import
+    from camless_fmu.analysis.kits import check_import, check_lines
 
     checks = check_import(a.model, a.result, kits=a.kits, rel_tol=a.tolerance)
-    width = max(len(c.name) for c in checks)
-    for c in checks:
-        verdict = "pass" if c.passed else "FAIL"
-        what = "missing from the result" if c.missing else (
-            f"max deviation {c.max_deviation:.6g}, {c.outliers} of {c.samples} samples outside the band")
-        print(f"{verdict}  {c.name:{width}s}  {what}")
-    failed = [c.name for c in checks if not c.passed]
-    print(f"{a.model}: {'FAILED: ' + ', '.join(failed) if failed else 'all signals within the band'} "
-          f"({a.tolerance:g} of each signal's range)")
+    print("\n".join(check_lines(a.model, checks, a.tolerance)))
+    failed = [c for c in checks if not c.passed]
     if a.plot:
         from camless_fmu.analysis.plots import plot_import_check
 
@@ -363,6 +359,16 @@ def build_parser():
     rp.add_argument("--out", default="docs/results")
     rp.add_argument("--fmus", help=_FMUS_HELP)
     rp.set_defaults(func=cmd_report)
+    lp = sub.add_parser("loop", help="engine cycles on the FMUs' cores wired as a plain host wires the FMUs: "
+                                     "the figures of each cycle (camless_fmu.studies.cycles)")
+    lp.add_argument("--cycles", default="2")
+    lp.add_argument("--scheme", choices=SCHEMES, default="gauss-seidel")
+    lp.add_argument("--order", default="controller first", help="'controller first', 'lift first', 'plant first' "
+                    "or the five components separated by commas, e.g. hydraulic,servo,piezo,controller,lift")
+    lp.add_argument("--rpm", help="engine speed [1/min], or one a cycle separated by commas (default 8000)")
+    lp.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="e.g. controller.learning=1")
+    lp.add_argument("--json", help="write the figures of each cycle to this file")
+    lp.set_defaults(func=cmd_loop)
     kt = sub.add_parser("kit", help="import test kits per FMU in the FMI cross-check layout")
     kt.add_argument("names", nargs="*", help="FMUs (default: all)")
     kt.add_argument("--dest", default="kits")

@@ -312,3 +312,18 @@ def write_result_csv(path, result: np.ndarray) -> Path:
     names = result.dtype.names
     _write_csv(Path(path), result[names[0]], {n: result[n] for n in names[1:]})
     return Path(path)
+
+
+def check_lines(model: str, checks: list, rel_tol: float) -> list[str]:
+    """``camless-fmu check-import``'s report of :func:`check_import`: a line a signal, then the
+    verdict."""
+    width = max(len(c.name) for c in checks)
+    lines = []
+    for c in checks:
+        what = "missing from the result" if c.missing else (
+            f"max deviation {c.max_deviation:.6g}, {c.outliers} of {c.samples} samples outside the band")
+        lines.append(f"{'pass' if c.passed else 'FAIL'}  {c.name:{width}s}  {what}")
+    failed = [c.name for c in checks if not c.passed]
+    lines.append(f"{model}: {'FAILED: ' + ', '.join(failed) if failed else 'all signals within the band'} "
+                 f"({rel_tol:g} of each signal's range)")
+    return lines

@@ -23,15 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from camless_fmu.cosim.system import default_system
+from camless_fmu.studies.cycles import ORDERS
 from camless_fmu.studies.metrics import cycle_metrics
 from camless_fmu.studies.runner import simulate_system
 
-__all__ = ["report_orders", "schedule_delays", "ORDERS"]
+__all__ = ["report_orders", "schedule_delays"]
 
-NAMES = ("controller", "piezo", "servo", "hydraulic", "lift")
-#: the named orders of the issue and the docs
-ORDERS = {"controller first": list(NAMES), "lift first": ["lift", "controller", "piezo", "servo", "hydraulic"],
-          "plant first": ["lift", "hydraulic", "servo", "piezo", "controller"]}
+#: the five components, in the order of the ideal loop (their permutations are the 120 orders)
+NAMES = ORDERS["controller first"]
 RECORD = ["lift.x_v_ref", "lift.v_v_ref", "hydraulic.x_v", "hydraulic.v_v", "hydraulic.v_seat",
           "hydraulic.seated", "controller.V_in", "servo.x_p"]
 
@@ -98,7 +97,7 @@ def report_orders(out: Path, fmu_dir) -> str:
             rows[",".join(order)] = dict(_run(fmu_dir, "gauss-seidel", list(order), rpm), **schedule_delays(order))
         data["orders"][key] = rows
         named = {label: rows[",".join(order)] for label, order in ORDERS.items()}
-        named["lift first, reference_lead = 1"] = _run(fmu_dir, "gauss-seidel", ORDERS["lift first"], rpm,
+        named["lift first, reference_lead = 1"] = _run(fmu_dir, "gauss-seidel", list(ORDERS["lift first"]), rpm,
                                                       **{"controller.reference_lead": 1.0})
         named["Jacobi"] = rows["jacobi"]
         data["named"][key] = named

@@ -5,8 +5,8 @@ The five cores run through their FMI adapters (each :class:`~camless_fmu.fmi.spe
 around them), wired with the twelve physical connections (:data:`LINKS`) and nothing else,
 exchanging nothing during initialization (each core starts from the start values of its inputs,
 as a simple host does), stepped every ``h`` under Gauss-Seidel in a given order or under Jacobi.
-It is ``tools/physical_loop.py``'s host on the cores, and gives the same trajectory as this
-package's master over the FMUs with ``exchange_init=False`` (``tests/test_learning.py``).
+It gives the same trajectory as this package's master over the FMUs with ``exchange_init=False``
+(``tests/test_learning.py``); ``camless-fmu loop`` runs it from the command line.
 
 What no FMU host can do, this one does: change the engine speed between two cycles. A lift
 profile's ``rpm`` is a fixed parameter of its FMU; here the profile core is replaced at the cycle
@@ -15,7 +15,7 @@ runs on continuously and the next event comes at the new speed. A cycle holds
 ``round(120 / (rpm h))`` steps (an integer at 6000 and 8000 rpm with 20 us; otherwise the crank
 angle is rounded to the step at the boundary).
 
-Figures per cycle (:func:`run_cycles`), as ``tools/physical_loop.py`` computes them: the largest
+Figures per cycle (:func:`run_cycles`), as a plain host of the physical ports computes them: the largest
 distance between the valve and its reference while the reference is above 2 % of the lift
 (relative to the lift), and the landing speed, the largest ``|v_v|`` of the two steps around the
 step in which the valve came within 1 um of its seat (``None`` if the valve is not within 2 um
@@ -31,7 +31,8 @@ import math
 from camless_fmu.fmi.registry import SPECS
 from camless_fmu.physics.lift import LiftProfile
 
-__all__ = ["LINKS", "ORDERS", "CycleHost", "run_cycles"]
+__all__ = ["LINKS", "ORDERS", "CycleHost", "run_cycles", "run_loop", "loop_parameters", "loop_order", "loop_speeds",
+           "cycles_table"]
 
 #: the components of the actuator by short name, and their models
 MODELS = {"lift": "ValveLiftProfile", "controller": "CascadeController", "piezo": "PiezoElectrical",
@@ -192,3 +193,90 @@ def run_cycles(cycles: int, scheme: str = "gauss-seidel", order=ORDERS["controll
         if each is not None:
             each(host, k)
     return dict(cycles=out, host=host)
+
+
+def loop_parameters(values: dict) -> dict:
+    """``{'component.parameter': value}`` (a number or the text a user typed) checked against the
+    parameter records of the five cores, as ``{component: {parameter: value}}`` for
+    :class:`CycleHost`; :class:`~camless_fmu.studies.checks.InputError` (one line) for an unknown
+    component or parameter or a value outside its range."""
+    from dataclasses import fields
+
+    from camless_fmu.studies.checks import InputError, check_value, declaration_of_field, split_key
+
+    out = {}
+    for key, value in values.items():
+        comp, name = split_key(key, list(MODELS))
+        if comp not in MODELS:
+            raise InputError(f"{key}: the loop has no component {comp!r} (components: {', '.join(MODELS)})")
+        known = {prefix + f.name: f for prefix, rec in SPECS[MODELS[comp]].params for f in fields(rec)}
+        if name not in known:
+            raise InputError(f"{key}: component {comp} has no parameter {name!r} (its parameters: "
+                             f"{', '.join(known)})")
+        out.setdefault(comp, {})[name] = check_value(declaration_of_field(known[name], key), value)
+    return out
+
+
+def loop_order(text: str) -> tuple:
+    """A Gauss-Seidel order by its name (:data:`ORDERS`) or as the five components separated by
+    commas; :class:`~camless_fmu.studies.checks.InputError` for anything else."""
+    from camless_fmu.studies.checks import InputError
+
+    order = ORDERS.get(text) or tuple(x.strip() for x in text.split(","))
+    if sorted(order) != sorted(MODELS):
+        raise InputError(f"--order {text!r}: a named order ({', '.join(ORDERS)}) or the five components "
+                         f"{', '.join(ORDERS['controller first'])} separated by commas, each once")
+    return order
+
+
+def loop_speeds(text: str, cycles: int) -> list:
+    """``8000`` or ``8000,6000,...`` [1/min]: one speed a cycle, the last kept to the end, each
+    checked against the lift profile's range."""
+    from camless_fmu.studies.checks import InputError
+
+    try:
+        rpm = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError(f"--rpm {text!r}: expected a speed [1/min] or speeds separated by commas") from None
+    if len(rpm) > cycles:
+        raise InputError(f"--rpm {text!r}: {len(rpm)} speeds for {cycles} cycles")
+    for r in rpm:
+        loop_parameters({"lift.rpm": r})
+    return rpm + [rpm[-1]] * (cycles - len(rpm))
+
+
+def cycles_table(figures: list, scheme: str, order) -> str:
+    """The figures of each cycle of :func:`run_cycles`, as ``camless-fmu loop`` prints them."""
+    lines = [scheme + ("" if scheme == "jacobi" else f", order {','.join(order)}")
+             + "; error: the largest distance to the reference while it is above 2 % of the lift",
+             f"{'cycle':>5s}  {'rpm':>6s}  {'error [%]':>9s}  {'landing [m/s]':>13s}"]
+    for k, c in enumerate(figures):
+        land = "not landed" if c["landing"] is None else f"{c['landing']:.3f}"
+        lines.append(f"{k + 1:5d}  {c['rpm']:6.0f}  {100 * c['error']:9.3f}  {land:>13s}")
+    return "\n".join(lines)
+
+
+def run_loop(cycles, scheme: str = "gauss-seidel", order: str = "controller first", rpm: str | None = None,
+             sets: dict | None = None, json_path=None) -> dict:
+    """``camless-fmu loop``: the values as a user gives them (text, or numbers), each checked
+    before anything runs; returns the figures of each cycle (:func:`run_cycles`), the parameters,
+    the order and the speeds, and writes the figures to ``json_path`` if given."""
+    from camless_fmu.studies.checks import InputError, check_value
+    from camless_fmu.studies.scenario import SETTINGS
+
+    n = check_value(SETTINGS["cycles"], cycles)
+    if not float(n).is_integer():
+        raise InputError(f"--cycles {cycles}: the loop runs whole engine cycles")
+    params = loop_parameters(sets or {})
+    speeds = loop_speeds(rpm or str(params.get("lift", {}).pop("rpm", 8000.0)), int(n))
+    seq = loop_order(order)
+    out = dict(cycles=run_cycles(int(n), scheme, seq, params, speeds)["cycles"], parameters=params, order=seq,
+               rpm=speeds)
+    if json_path:
+        import json
+        from pathlib import Path
+
+        keep = ("rpm", "error", "landing", "drive_limited")
+        Path(json_path).write_text(json.dumps(dict(scheme=scheme, order=list(seq), parameters=params,
+                                                   cycles=[{k: c[k] for k in keep} for c in out["cycles"]]), indent=1))
+    return out

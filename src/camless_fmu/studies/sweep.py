@@ -36,7 +36,7 @@ from camless_fmu.studies.checks import Declaration, check_value
 from camless_fmu.studies.paths import default_fmu_dir
 from camless_fmu.studies.sweep_points import COLUMNS, run_point, run_shipped_point, worker_fmu_dir
 
-__all__ = ["run_point", "run_points", "run_sweep", "parse_grid", "fmu_bundle", "SweepError", "COLUMNS",
+__all__ = ["run_point", "run_points", "run_sweep", "parse_grid", "fmu_bundle", "failures", "SweepError", "COLUMNS",
            "run_shipped_point", "worker_fmu_dir", "throughput_line", "check_points", "claim_out_dir", "SWEEP_FILES",
            "CLUSTER"]
 
@@ -396,3 +396,16 @@ def check_workers(client, mine: dict | None = None) -> int:
                  for w, v in bad.items()]
         raise SweepError("workers with another build or other versions than this client:\n  " + "\n  ".join(lines))
     return len(theirs)
+
+
+def failures(n: int, failed: list, what: str, allow: bool) -> tuple[str, int]:
+    """What a sweep or a Monte-Carlo run of ``n`` points with the failures ``failed`` (one line
+    each) says, and its exit status: 1 when every point failed, or some did without
+    ``allow`` (``--allow-failures``); each failure listed, the first twenty."""
+    more = [f"  ... and {len(failed) - 20} more (the table lists them all)"] if len(failed) > 20 else []
+    lines = [f"  failed: {line}" for line in failed[:20]] + more
+    if failed and (len(failed) == n or not allow):
+        lines.append(f"error: {'every one' if len(failed) == n else len(failed)} of the {n} {what} failed"
+                     + ("" if len(failed) == n else " (--allow-failures: exit 0 when some fail)"))
+        return "\n".join(lines) + "\n", 1
+    return "\n".join(lines) + ("\n" if lines else ""), 0
