@@ -45,8 +45,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from camless_fmu.analysis.learning_stats import (HARD, REPEAT, SCATTER_ERROR, SCATTER_LANDING,  # noqa: E402
-                                                 cycle_stats, harder_landings, landing_or_inf, percentile,
-                                                 repeatability, settle_cycles)
+                                                 clean, from_cycle_10, landing_or_inf, learning_summary, settle_cycles)
+from camless_fmu.analysis.report_common import raw_dir  # noqa: E402
 from camless_fmu.analysis.robustness import draw_plants  # noqa: E402
 from camless_fmu.physics.params import ControllerParams  # noqa: E402
 from camless_fmu.studies.cycles import run_cycles  # noqa: E402
@@ -195,11 +195,11 @@ def _collect(n_plants, soak, ident) -> dict:
 
 
 # -- the text -----------------------------------------------------------------------------------
-def _harder(on, off) -> str:
-    n, w = harder_landings(on, off)
+def _harder(h) -> str:
+    n, w = h
     if w is None:
         return "0"
-    fmt = lambda v: "not landed" if math.isinf(v) else f"{v:.2f}"  # noqa: E731
+    fmt = lambda v: "not landed" if v is None or math.isinf(v) else f"{v:.2f}"  # noqa: E731
     return f"{n} (plant {w[0]}: {fmt(w[1])} -> {fmt(w[2])})"
 
 
@@ -212,7 +212,13 @@ def _table(head, rows) -> str:
                      + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]) + "\n"
 
 
-def _text(d: dict, n_plants: int, soak: int) -> str:
+def _m(x) -> float:
+    """A landing from the summary (None: not landed, infinitely hard)."""
+    return math.inf if x is None else x
+
+
+def learning_text(d: dict, n_plants: int, soak: int) -> str:
+    """The report's text from its summary (:func:`learning_summary`)."""
     S = [s for _, s in SCHEMES]
     nom = d["nominal"]
     rows = [[k + 1] + [_cell(nom[s][w]["error"][k], nom[s][w]["landing"][k]) for s in S for w in ("on", "off")]
@@ -232,12 +238,11 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     for label, s in SCHEMES:
         for w in ("on", "off"):
             r = mc[s][w]
-            c1, c12 = cycle_stats(r, 0), cycle_stats(r, -1)
-            worse = sum(x["error"][-1] > x["error"][0] for x in r)
+            c1, c12 = r["cycles"][0], r["cycles"][-1]
             rows.append([label, "learning" if w == "on" else "without", f"{100 * c1['p95']:.2f}",
                          f"{100 * c12['p50']:.2f}", f"{100 * c12['p95']:.2f}", f"{100 * c12['max']:.2f}",
-                         f"{c12['landing_p95']:.3f}", c12["hard"], c12["not_landed"], worse,
-                         _harder(mc[s]["on"], mc[s]["off"]) if w == "on" else ""])
+                         f"{_m(c12['landing_p95']):.3f}", c12["hard"], c12["not_landed"], r["worse"],
+                         _harder(r["harder"]) if w == "on" else ""])
     t += (f"\n### Monte-Carlo: the robustness report's first {n_plants} plants, 12 cycles each\n\n"
           + _table(["scheme", "", "cycle 1 error p95 [%]", "cycle 12 error p50 [%]", "p95 [%]", "max [%]",
                     "cycle 12 landing p95 [m/s]", f"cycle 12: plants landing above {HARD:g} m/s or not at all",
@@ -246,11 +251,10 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                     "plant, without -> with [m/s])"], rows))
     rows = []
     for label, s in SCHEMES:
-        above = [i for i, x in enumerate(mc[s]["on"]) if x["error"][-1] > 0.005]
-        lim = [i for i in above if ((mc[s]["on"][i].get("limited") or [None])[-1] or 0.0) >= 0.5]
-        free = sorted((i for i in above if i not in lim), key=lambda i: -mc[s]["on"][i]["error"][-1])
-        rows.append([label, len(above), f"{len(lim)} ({', '.join(map(str, lim)) or '-'})",
-                     f"{len(free)}: " + (", ".join(f"{i} ({100 * mc[s]['on'][i]['error'][-1]:.2f} %)" for i in free[:5])
+        r = mc[s]["on"]
+        lim, free = r["limited"], r["free"]
+        rows.append([label, r["above"], f"{len(lim)} ({', '.join(map(str, lim)) or '-'})",
+                     f"{len(free)}: " + (", ".join(f"{i} ({100 * e:.2f} %)" for i, e in free[:5])
                                           + (", ..." if len(free) > 5 else "") if free else "-")])
     t += ("\nWhere the drive is the limit (learning on, cycle 12): the plants above 0.5 %, and those of them "
           "whose drive voltage stood at its limit in at least half of the 30 samples (0.6 ms) up to their "
@@ -262,10 +266,10 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     rows = []
     for label, s in SCHEMES:
         for w in ("on", "off"):
-            r = repeatability(mc[s][w])
+            r = mc[s][w]["repeat"]
             rows.append([label, "learning" if w == "on" else "without", r["scattered"], r["error_scattered"],
                          f"{100 * r['error_range_p95']:.2f}", r["landing_scattered"],
-                         f"{r['landing_range_p95']:.3f}"])
+                         f"{_m(r['landing_range_p95']):.3f}"])
     t += (f"\nDoes the loop repeat? Learning removes the part of the error that repeats from cycle to cycle. Over "
           f"cycles {REPEAT[0] + 1}-{REPEAT[1]} of each plant: the range of its error and of its landing (a cycle "
           f"not landed counts as infinitely hard), and the plants whose range exceeds {100 * SCATTER_ERROR:g} % of the "
@@ -276,16 +280,14 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                     "p95 of the landing range [m/s]"], rows))
     rows = []
     label = dict((s, lab) for lab, s in SCHEMES)
-    base = [dict(scheme=s, settings=None, nominal=nom[s]["on"], monte_carlo=mc[s]["on"]) for s in S]
+    base = [dict(scheme=s, settings=None, nominal=from_cycle_10(nom[s]["on"]), monte_carlo=mc[s]["on"]) for s in S]
     for g in base + d["variants"]:
         r, n, s = g["monte_carlo"], g["nominal"], g["scheme"]
-        c12 = cycle_stats(r, -1)
-        hardest = [max(map(landing_or_inf, x["landing"][1:])) for x in r]
+        c12 = r["cycles"][-1]
         what = "defaults" if g["settings"] is None else ", ".join(f"{k} = {v:g}" for k, v in g["settings"].items())
-        rows.append([label[s], what, f"{100 * max(n['error'][9:]):.3f} / {max(map(landing_or_inf, n['landing'][9:])):.3f}",
-                     f"{100 * c12['p95']:.2f}", f"{c12['landing_p95']:.3f}", f"{percentile(hardest, 95):.3f}",
-                     sum(x["error"][-1] > x["error"][0] for x in r), _harder(r, mc[s]["off"]),
-                     sum(v is None for x in r for v in x["landing"])])
+        rows.append([label[s], what, f"{100 * n['error']:.3f} / {_m(n['landing']):.3f}",
+                     f"{100 * c12['p95']:.2f}", f"{_m(c12['landing_p95']):.3f}", f"{_m(r['hardest_p95']):.3f}",
+                     r["worse"], _harder(r["harder"]), r["unlanded_cycles"]])
     t += (f"\n### Other settings of the learning and of the hold (the same {n_plants} plants, 12 cycles)\n\n"
           "With `learning = true` and the settings named; the rows \"defaults\" are the Monte-Carlo above. "
           "docs/model.md 5.11 discusses the trade-off.\n\n"
@@ -297,16 +299,16 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                     f"cycles not landed (of {12 * n_plants})"], rows))
     rows = []
     for k in range(12):
-        rows.append([k + 1] + [f"{100 * cycle_stats(mc[s][w], k)['p95']:.2f} / {cycle_stats(mc[s][w], k)['landing_p95']:.3f}"
+        rows.append([k + 1] + [f"{100 * mc[s][w]['cycles'][k]['p95']:.2f} / {_m(mc[s][w]['cycles'][k]['landing_p95']):.3f}"
                                for s in S for w in ("on", "off")])
     t += ("\nThe learning curve on these plants: p95 of the error [%] / p95 of the landing [m/s] per cycle.\n\n"
           + _table(["cycle", "GS, learning", "GS, without", "Jacobi, learning", "Jacobi, without"], rows))
     rows = []
-    for label, s in SCHEMES:
+    for label_, s in SCHEMES:
         for w in ("on", "off"):
             g = d["gas"][s][w]
             e = np.array(g["error"])
-            rows.append([label, "learning" if w == "on" else "without", f"{100 * e.mean():.3f}",
+            rows.append([label_, "learning" if w == "on" else "without", f"{100 * e.mean():.3f}",
                          f"{100 * e.max():.3f} (cycle {int(e.argmax()) + 1})", f"{max(map(landing_or_inf, g['landing'])):.3f}"])
     t += ("\n### Gas-force peak drawn per cycle within +-30 %, 50 cycles\n\n"
           + _table(["scheme", "", "mean error [%]", "worst cycle [%]", "worst landing [m/s]"], rows))
@@ -314,11 +316,11 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
     for k in range(len(SPEEDS)):
         rows.append([k + 1, f"{SPEEDS[k]:.0f}"] + [_cell(d["speed"][s][w]["error"][k], d["speed"][s][w]["landing"][k])
                                                    for s in S for w in ("on", "off")])
-    for label, s in SCHEMES:
+    for label_, s in SCHEMES:
         on, off = d["speed"][s]["on"], d["speed"][s]["off"]
         worse_e = [k + 1 for k in range(len(SPEEDS)) if on["error"][k] > off["error"][k]]
         worse_l = [k + 1 for k in range(len(SPEEDS)) if landing_or_inf(on["landing"][k]) > landing_or_inf(off["landing"][k])]
-        settle.append([label, settle_cycles(on["error"], 10, 20), settle_cycles(on["error"], 20, 30),
+        settle.append([label_, settle_cycles(on["error"], 10, 20), settle_cycles(on["error"], 20, 30),
                        ", ".join(map(str, worse_e)) or "none", ", ".join(map(str, worse_l)) or "none"])
     t += ("\n### Engine speed 8000 -> 6000 -> 8000 rpm within the run (the lift profile's speed changed at the "
           "cycle boundary)\n\n" + _table(["cycle", "rpm", "GS, learning", "GS, without", "Jacobi, learning",
@@ -327,11 +329,12 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                            "cycles with a larger error than without learning",
                            "cycles with a harder landing than without learning"], settle))
     rows = []
-    for label, s in SCHEMES:
-        e, u = np.array(d["soak"][s]["error"]), np.array(d["soak"][s]["learned"])
-        rows.append([label, soak, f"{100 * e[9:].max():.3f}", f"{100 * e[10:110].mean():.3f}",
-                     f"{100 * e[-100:].mean():.3f}", f"{max(map(landing_or_inf, d['soak'][s]['landing'][9:])):.3f}",
-                     f"{1e6 * u.max():.1f}", f"{1e6 * u[10:110].mean():.1f}", f"{1e6 * u[-100:].mean():.1f}"])
+    for label_, s in SCHEMES:
+        k = d["soak"][s]
+        rows.append([label_, soak, f"{100 * k['error_from_10']:.3f}", f"{100 * k['error_11_110']:.3f}",
+                     f"{100 * k['error_last_100']:.3f}", f"{_m(k['landing_from_10']):.3f}",
+                     f"{1e6 * k['learned_max']:.1f}", f"{1e6 * k['learned_11_110']:.1f}",
+                     f"{1e6 * k['learned_last_100']:.1f}"])
     t += (f"\n### {soak} cycles\n\n" + _table(["scheme", "cycles", "max error from cycle 10 [%]",
                                               "mean error, cycles 11-110 [%]", "mean error, last 100 [%]",
                                               "max landing from cycle 10 [m/s]", "max RMS correction [um]",
@@ -339,8 +342,8 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
                                               "mean RMS correction, last 100 [um]"], rows))
     cv = d["convergence"]
     rows = [[f"designed loop, {k} samples more delay", "", f"{v:.3f}", "", ""] for k, v in cv["model"].items()]
-    for label, s in SCHEMES:
-        rows += [[label, r["plant"], f"{r['bound']:.3f}", f"{r['at']:.0f}", f"{r['dc']:.2f} / {r['lag']:.1f}"]
+    for label_, s in SCHEMES:
+        rows += [[label_, r["plant"], f"{r['bound']:.3f}", f"{r['at']:.0f}", f"{r['dc']:.2f} / {r['lag']:.1f}"]
                  for r in cv[s]]
     t += ("\n### Convergence condition (L5), max over frequency of |Q| |(1 - f) - gamma e^(jwm) T| (< 1: "
           "converges)\n\n" + _table(["loop", "plant", "bound", "at [Hz]", "T: magnitude / lag [samples] at 49 Hz"], rows))
@@ -348,13 +351,14 @@ def _text(d: dict, n_plants: int, soak: int) -> str:
 
 
 def _plot(d: dict, out: Path):
+    """The learning curves from the summary: the nominal plant, the Monte-Carlo's p95, the soak."""
     fig, ax = plt.subplots(1, 3, figsize=(14, 4))
     for label, s in SCHEMES:
         for w, ls in (("on", "-"), ("off", "--")):
             e = 100 * np.array(d["nominal"][s][w]["error"])
             ax[0].plot(np.arange(1, len(e) + 1), e, ls, marker="o", ms=3, label=f"{label}, {w}")
-            p95 = [100 * cycle_stats(d["monte_carlo"][s][w], k)["p95"] for k in range(12)]
-            ax[1].plot(np.arange(1, 13), p95, ls, marker="o", ms=3, label=f"{label}, {w}")
+            p95 = [100 * c["p95"] for c in d["monte_carlo"][s][w]["cycles"]]
+            ax[1].plot(np.arange(1, len(p95) + 1), p95, ls, marker="o", ms=3, label=f"{label}, {w}")
         ax[2].plot(1e6 * np.array(d["soak"][s]["learned"]), label=label)
     ax[0].set_title("nominal plant")
     ax[0].set_ylabel("max error [% of the lift]")
@@ -370,24 +374,22 @@ def _plot(d: dict, out: Path):
     plt.close(fig)
 
 
-def _clean(x):
-    """``x`` with every non-finite float as None (JSON has no NaN or infinity)."""
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+def write_learning(out: Path, d: dict) -> dict:
+    """The report's files from its runs ``d``: ``raw/learning.json`` (every run), ``learning.json``
+    (:func:`learning_summary`, what the text and the documents quote) and ``learning.png``;
+    returns the summary."""
+    out = Path(out)
+    (raw_dir(out) / "learning.json").write_text(json.dumps(clean(d), indent=1))
+    summary = learning_summary(d)
+    (out / "learning.json").write_text(json.dumps(summary, indent=1))
+    _plot(summary, out)
+    return summary
 
 
 def report_learning(out: Path, fmu_dir=None, n_plants: int = 200, soak: int = 1000, ident: int = 10) -> str:
-    out = Path(out)
-    d = _collect(n_plants, soak, ident)
-    (out / "learning.json").write_text(json.dumps(_clean(d), indent=1))
-    _plot(d, out)
+    summary = write_learning(out, _collect(n_plants, soak, ident))
     p = ControllerParams()
     return (f"`learning = true` against the same controller without it, the twelve physical connections, 8000 rpm, "
             f"700 N, 20 us, on the FMUs' cores (camless_fmu.studies.cycles); gain {p.learning_gain:g}, lead "
             f"{p.learning_lead} samples, Q-filter corner {p.learning_cutoff:g} Hz, forgetting "
-            f"{p.learning_forgetting:g} (docs/model.md 5.11).\n\n" + _text(d, n_plants, soak))
+            f"{p.learning_forgetting:g} (docs/model.md 5.11).\n\n" + learning_text(summary, n_plants, soak))

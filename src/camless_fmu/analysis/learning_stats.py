@@ -1,6 +1,7 @@
 """The figures of ``camless-fmu report learning`` (:mod:`camless_fmu.analysis.learning_report`)
 from its runs: percentiles, the Monte-Carlo's statistics per cycle, the plants that land harder
-with learning, whether each plant's cycles repeat, and how many cycles an error takes to settle.
+with learning, whether each plant's cycles repeat, how many cycles an error takes to settle, and
+the summary of them all that the report records (:func:`learning_summary`).
 
 A run is a dict of per-cycle lists: ``error`` (fraction of the lift) and ``landing`` (m/s, None:
 not landed, which counts as infinitely hard).
@@ -13,7 +14,7 @@ import math
 import numpy as np
 
 __all__ = ["landing_or_inf", "percentile", "settle_cycles", "cycle_stats", "harder_landings", "repeatability", "HARD",
-           "REPEAT", "SCATTER_ERROR", "SCATTER_LANDING"]
+           "REPEAT", "SCATTER_ERROR", "SCATTER_LANDING", "from_cycle_10", "learning_summary", "clean"]
 
 #: the landing speed the acceptance's p95 bounds [m/s]
 HARD = 0.1
@@ -88,3 +89,63 @@ def harder_landings(on: list, off: list, k: int = -1):
             if worst is None or with_ - without > worst[2] - worst[1]:
                 worst = (i, without, with_)
     return n, worst
+
+
+def clean(x):
+    """``x`` with every non-finite float as None (JSON has no NaN or infinity)."""
+    if isinstance(x, dict):
+        return {k: clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [clean(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _finite(x):
+    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
+
+
+def _mc_summary(r: list, off: list | None) -> dict:
+    """One Monte-Carlo (a run per plant): the statistics of every cycle, the plants worse in the
+    last cycle than in the first, those landing harder than without learning (``off``), whether
+    they repeat, and the plants above 0.5 % in the last cycle with their drive limits."""
+    above = [i for i, x in enumerate(r) if x["error"][-1] > 0.005]
+    lim = [i for i in above if ((r[i].get("limited") or [None])[-1] or 0.0) >= 0.5]
+    free = sorted((i for i in above if i not in lim), key=lambda i: -r[i]["error"][-1])
+    out = dict(cycles=[cycle_stats(r, k) for k in range(len(r[0]["error"]))],
+               worse=int(sum(x["error"][-1] > x["error"][0] for x in r)), repeat=repeatability(r),
+               above=len(above), limited=lim, free=[[i, r[i]["error"][-1]] for i in free],
+               hardest_p95=percentile([max(map(landing_or_inf, x["landing"][1:])) for x in r], 95),
+               unlanded_cycles=int(sum(v is None for x in r for v in x["landing"])))
+    if off is not None:
+        n, w = harder_landings(r, off)
+        out["harder"] = [n, None if w is None else list(w)]
+    return out
+
+
+def from_cycle_10(run: dict) -> dict:
+    return dict(error=max(run["error"][9:]), landing=max(map(landing_or_inf, run["landing"][9:])))
+
+
+def learning_summary(d: dict) -> dict:
+    """The figures of the report's text from its runs (``d``, the report's ``_collect``): what
+    ``learning.json`` keeps (the runs themselves, every plant's every cycle, go to
+    ``raw/learning.json``)."""
+    mc = d["monte_carlo"]
+    out = {k: d[k] for k in ("nominal", "gas", "speed", "convergence")}
+    out["monte_carlo"] = {s: {w: _mc_summary(mc[s][w], mc[s]["off"] if w == "on" else None) for w in ("on", "off")}
+                          for s in mc}
+    soak = {}
+    for s, run in d["soak"].items():
+        e, u = np.array(run["error"]), np.array(run["learned"])
+        soak[s] = dict(cycles=len(e), error_from_10=float(e[9:].max()), error_11_110=float(e[10:110].mean()),
+                       error_last_100=float(e[-100:].mean()),
+                       landing_from_10=max(map(landing_or_inf, run["landing"][9:])),
+                       learned_max=float(u.max()), learned_11_110=float(u[10:110].mean()),
+                       learned_last_100=float(u[-100:].mean()), learned=run["learned"])
+    out["soak"] = soak
+    out["variants"] = [dict(scheme=g["scheme"], settings=g["settings"], nominal=from_cycle_10(g["nominal"]),
+                            monte_carlo=_mc_summary(g["monte_carlo"], mc[g["scheme"]]["off"]))
+                       for g in d["variants"]]
+    return clean(out)

@@ -1,21 +1,30 @@
-"""What the reports share: the lift, the landing cell, a markdown table, the default system with
-parameters set by ``component__name``, the figure of one event."""
+"""What the reports share: the lift, the paper's law, the raw folder, the landing cell, a markdown
+table, the default system with parameters set by ``component__name``."""
 
 from __future__ import annotations
 
-import matplotlib
+from pathlib import Path
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from camless_fmu.cosim.system import default_system
 
-from camless_fmu.cosim.system import default_system  # noqa: E402
-
-__all__ = ["LIFT", "PAPER_LAW", "landing_text", "md_table", "system_with", "fig_event"]
+__all__ = ["LIFT", "PAPER_LAW", "RAW", "raw_dir", "landing_text", "md_table", "system_with"]
 
 LIFT = 8e-3
 
 #: the controller as the paper prints it: every addition of this project off (docs/model.md)
 PAPER_LAW = dict(paper_law=True)
+
+#: the folder, inside a report's output folder, of the raw points its tables and plots are made
+#: from (the sweeps' ``points.jsonl``, every run of a grid or a Monte-Carlo): written by every run
+#: of the report, not kept with the documents (``docs/results/raw`` is ignored by git)
+RAW = "raw"
+
+
+def raw_dir(out, *parts) -> Path:
+    """The folder ``out/raw/parts...`` (made if missing)."""
+    d = Path(out, RAW, *parts)
+    d.mkdir(parents=True, exist_ok=True)
+    return d
 
 
 
@@ -38,25 +47,3 @@ def system_with(fmu_dir, controller="CascadeController", **params):
         comp, name = key.split("__", 1)
         s.component(comp).parameters[name.replace("__", ".")] = value
     return s
-
-
-def fig_event(res, title, path):
-    t = res.time * 1e3
-    s = res.signals
-    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    ax[0].plot(t, s["lift.x_v_ref"] * 1e3, label="desired")
-    ax[0].plot(t, s["hydraulic.x_v"] * 1e3, "--", label="obtained")
-    ax[0].set_ylabel("valve position [mm]")
-    ax[1].plot(t, s["lift.v_v_ref"], label="desired")
-    ax[1].plot(t, s["hydraulic.v_v"], "--", label="obtained")
-    ax[1].set_ylabel("valve velocity [m/s]")
-    ax[2].plot(t, (s["lift.x_v_ref"] - s["hydraulic.x_v"]) * 1e6)
-    ax[2].set_ylabel("position error [µm]")
-    ax[2].set_xlabel("time [ms]")
-    for a in ax:
-        a.grid(alpha=0.3)
-    ax[0].legend()
-    ax[0].set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)

@@ -28,6 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
+from camless_fmu.analysis.report_common import raw_dir  # noqa: E402
 from camless_fmu.studies.metrics import cycle_metrics, metrics  # noqa: E402
 from camless_fmu.studies.runner import run_scenario  # noqa: E402
 from camless_fmu.studies.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
@@ -191,6 +192,8 @@ def _plant_row(scheme: str, stats: dict) -> list:
             stats["failed"], stats["not_landed"], stats["saturated"], f"{stats['error_p95_unsaturated']:.2f}"]
 
 
+#: the per-plant lists of :func:`plant_statistics` (for the plots; sweep.csv has them too)
+PER_PLANT = ("errors", "landings")
 PLANT_HEADER = ["scheme", "plants", "error p50 [%]", "p95 [%]", "max [%]", "landing p50 [m/s]", "p95",
                 "max", "failed", "not landed", "drive at a limit > 0.1 ms", "error p95 of the others [%]"]
 
@@ -229,7 +232,7 @@ def _monte_carlo(fmu_dir, out: Path, n: int, workers: int) -> tuple[str, dict]:
     plants = draw_plants(n)
     data, rows = {}, []
     for scheme in ("gauss-seidel", "jacobi"):
-        res = run_points(plants, out / f"montecarlo-{scheme}", fmu_dir, workers=workers, progress=False,
+        res = run_points(plants, raw_dir(out, f"montecarlo-{scheme}"), fmu_dir, workers=workers, progress=False,
                          scheme=scheme)
         data[scheme] = plant_statistics(plants, res)
         rows.append(_plant_row(scheme, data[scheme]))
@@ -261,7 +264,9 @@ def run_monte_carlo(n: int, out, fmu_dir=None, workers: int = 2, scheduler: str 
         stats = plant_statistics(plants, rows)
         summary.update(table=_table(PLANT_HEADER, [_plant_row(scheme, stats)]), **stats)
         _plot_plants({scheme: stats}, n, out / "montecarlo.png")
-    (out / "montecarlo.json").write_text(json.dumps(summary, indent=2, default=str))
+    # the statistics; the figures of each plant are the rows of sweep.csv
+    (out / "montecarlo.json").write_text(json.dumps({k: v for k, v in summary.items() if k not in PER_PLANT},
+                                                    indent=2, default=str))
     return summary
 
 
