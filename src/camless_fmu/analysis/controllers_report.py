@@ -1,7 +1,29 @@
-"""The paper's two discretisations and their gains: ``camless-fmu report controllers`` (BE and
-FE at the same eta, at the same applied gain, each at its best inner eta; the PID-PID cascade)
-and ``camless-fmu report eta`` (the sweep of each loop's eta with the other at the same applied
-gain)."""
+"""The paper's two discretisations and their gains, and the paper's figures.
+
+``camless-fmu report controllers``:
+
+* the events of the paper's Figs. 10-12 (the valve's position and velocity at 8000 rpm, its
+  position at 7000 rpm), the paper's law as printed (``paper_law``) and the default controller
+  in the same axes;
+* Backward and Forward Euler on one grid of the gains the laws apply (:data:`GRID`), each at its
+  own best, for the paper's law and the default controller, beside each at its defaults;
+* the paper's law with each of the choices the printed law leaves open undone
+  (:data:`PAPER_CHOICES`: the drive's 0-150 V limits, the start at the hold voltage, the valve
+  acceleration differenced from the measured velocity): what each choice does to it;
+* the PID-PID cascade, and the default controller without hysteresis compensation.
+
+The eta sweep (``camless-fmu report eta``) and claim (c) (``report force``) are
+:mod:`camless_fmu.analysis.eta_report`.
+
+**Backward Euler is Forward Euler at another gain, in this implementation.** The realisable
+Backward Euler law applies the gain eta / (1 + eta Ts) in the law (35) (docs/model.md 5.2): at
+eta it is the Forward Euler law at eta / (1 + eta Ts), sample for sample (every gain of the law
+mapped: the outer, the inner and the holding one, ``eta_hold``). That is a property of
+the law as implemented, not of the error recursion (41), which passes a cancellation error as
+Ts Delta / (1 + eta Ts) where the implemented law passes Ts Delta
+(``tests/test_controller.py``). So one grid of applied gains serves both: Forward Euler runs at
+every point, Backward Euler at the points below its limit 1/Ts (its eta = g / (1 - g Ts)).
+"""
 
 from __future__ import annotations
 
@@ -15,13 +37,28 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from camless_fmu.analysis.report_common import LIFT, PAPER_LAW, fig_event as _fig_event, landing_text  # noqa: E402,F401
+from camless_fmu.analysis.report_common import LIFT, PAPER_LAW, landing_text, raw_dir  # noqa: E402,F401
 from camless_fmu.analysis.report_common import md_table as _md_table, system_with as _system  # noqa: E402
 from camless_fmu.physics.params import ControllerModel, ControllerParams  # noqa: E402
 from camless_fmu.studies.runner import metrics, simulate_system  # noqa: E402
 
 TS = ControllerParams().Ts
 DEFAULT_ETA = {"outer": ControllerParams().eta_outer, "inner": ControllerParams().eta_inner}
+#: Forward Euler's defaults, within its stability limit 2/Ts: the outer eta of the controller's
+#: defaults, and for the inner law 1/Ts, where the factor 1 - eta Ts of (39) is 0 (the controller's
+#: default inner eta, 1e6, is Backward Euler's: ten times Forward Euler's limit)
+FE_DEFAULT_ETA = {"outer": ControllerParams().eta_outer, "inner": 1.0 / TS}
+#: the laws compared: (label, controller parameters)
+LAWS = (("the paper's law", {"paper_law": True}), ("default controller", {}))
+#: the choices the printed law leaves open, each undone on the paper's law: (label, what the law
+#: does, controller parameters that undo it)
+PAPER_CHOICES = (
+    ("drive limits", "the drive voltage limited to 0-150 V (the stack's range)", {"V_min": -1000.0, "V_max": 1000.0}),
+    ("start", "the start at the hold voltage of the seated valve", {"power_on_start": True}),
+    ("valve acceleration", "the valve acceleration of (62) differenced from the measured velocity",
+     {"accel_estimate": 0}),
+)
+RPMS = (8000.0, 7000.0)
 
 
 def effective_eta(eta: float, method: int) -> float:
@@ -35,186 +72,304 @@ def eta_for(effective: float, method: int) -> float:
     return effective / (1.0 - effective * TS) if method == 0 else effective
 
 
+def hold_eta(method: int) -> float:
+    """The ``eta_hold`` of a grid point: the controller's for Backward Euler; for Forward Euler the
+    gain Backward Euler applies with it, so that every gain of the law (outer, inner, holding)
+    is the same at the same point."""
+    eta = ControllerParams().eta_hold
+    return eta if method == 0 else effective_eta(eta, 0)
+
+
+def grid_eta(g: float, method: int) -> float:
+    """The parameter eta that applies the grid's gain ``g``. Below 1/Ts both discretisations apply
+    the very gain Backward Euler computes, eta / (1 + eta Ts) with eta = g / (1 - g Ts) (the same
+    floating-point value, so at each such point the two runs are one law to the bit); above it,
+    Forward Euler alone applies ``g``."""
+    if g * TS >= 1.0:
+        return g
+    eta = eta_for(g, 0)
+    return eta if method == 0 else effective_eta(eta, 0)
+
+
+def _grid(lo: float, hi: float) -> np.ndarray:
+    """Gains [1/s] from 10^lo to 10^hi, twelve a decade, and the gains Backward Euler applies at
+    eta = 1e6 and 1e7, where its gain crowds towards its limit 1/Ts (4.76e4 and 4.98e4)."""
+    g = np.logspace(lo, hi, int(round(12 * (hi - lo))) + 1)
+    return np.unique(np.concatenate([g, [effective_eta(1e6, 0), effective_eta(1e7, 0)]]))
+
+
+#: the gains the laws apply [1/s] on which both discretisations are compared, from well below
+#: the defaults to beyond Forward Euler's limit 2/Ts
+GRID = {"outer": _grid(3.25, 5.0), "inner": _grid(3.75, 5.5)}
+
+
 def _gains(eta_o: float, eta_i: float, method: int) -> str:
     return (f"eta_o {eta_o:.3g}, eta_i {eta_i:.3g} (applied {effective_eta(eta_o, method):.3g}, "
-            f"{effective_eta(eta_i, method):.3g}; FE limit 2/Ts = {2 / TS:.0e})")
+            f"{effective_eta(eta_i, method):.3g})")
 
 
-def _best_inner(fmu_dir, laws: dict, method: int) -> float:
-    """The inner eta of ``method`` with the smallest error in the eta sweep's grid (8000 rpm,
-    nominal model, the outer law at BE's default applied gain)."""
-    best, best_e = None, float("inf")
-    eta_o = eta_for(effective_eta(DEFAULT_ETA["outer"], 0), method)
-    for eta in ETAS["inner"]:
-        res = simulate_system(_system(fmu_dir, controller__method=method, controller__eta_inner=float(eta),
-                                      controller__eta_outer=eta_o, **laws), raise_on_error=False)
-        m = metrics(res)
-        e = m.get("max_position_error", float("inf")) if res.status == "complete" else float("inf")
-        if m.get("landed") and e is not None and e < best_e:
-            best, best_e = float(eta), e
-    return best
+def _event(fmu_dir, rpm: float, laws: dict, **params):
+    """One event at ``rpm`` with the controller parameters ``laws`` and ``params``: the result
+    and its figures (``error``: the largest tracking error during the event [m], None for a run
+    that did not complete or lost the valve)."""
+    ctrl = {f"controller__{k}": v for k, v in dict(laws, **params).items()}
+    res = simulate_system(_system(fmu_dir, lift__rpm=rpm, **ctrl), raise_on_error=False)
+    m = metrics(res)
+    ok = res.status == "complete" and m.get("max_position_error_any") is not None and \
+        math.isfinite(m["max_position_error_any"]) and m["max_position_error_any"] < LIFT
+    return res, dict(m, status=res.status, bounded=bool(ok))
 
 
-def report_controllers(out: Path, fmu_dir) -> str:
-    """The cascade in both discretisations, fairly: at the same eta, at the same applied gain
-    (where the two are one law), and each at its own best inner eta; the paper's law and the
-    default controller; the PID-PID alternative."""
-    rows, data = [], {}
-    eo, ei = DEFAULT_ETA["outer"], DEFAULT_ETA["inner"]
-    for law_label, laws in (("default controller", {}), ("the paper's law", {"controller__paper_law": True})):
-        best = {method: _best_inner(fmu_dir, laws, method) for method in (0, 1)}
-        cases = [("BE, default eta", 0, eo, ei),
-                 ("FE, the same eta", 1, eo, ei),
-                 ("FE at BE's applied gains", 1, effective_eta(eo, 0), effective_eta(ei, 0)),
-                 ("BE, best inner eta of the sweep", 0, eo, best[0]),
-                 ("FE, best inner eta of the sweep", 1, eta_for(effective_eta(eo, 0), 1), best[1])]
-        for rpm in (8000.0, 7000.0):
-            for label, method, eta_o, eta_i in cases:
-                if eta_i is None:
-                    continue
-                res = simulate_system(_system(fmu_dir, lift__rpm=rpm, controller__method=method,
-                                              controller__eta_outer=eta_o, controller__eta_inner=eta_i, **laws),
-                                      raise_on_error=False)
-                m = metrics(res)
-                data[f"{rpm:.0f} {law_label}, {label}"] = dict(m, eta_outer=eta_o, eta_inner=eta_i, method=method)
-                rows.append([f"{rpm:.0f}", law_label, label, _gains(eta_o, eta_i, method),
-                             f"{m['max_position_error'] * 1e6:.1f}" if m.get("max_position_error") is not None else "-",
-                             f"{100 * m['max_position_error_rel']:.2f}" if m.get("max_position_error_rel") is not None else "-",
-                             landing_text(m) if res.status == "complete" else res.status])
-                if law_label == "default controller" and label == "BE, default eta":
-                    _fig_event(res, f"Exhaust valve, {rpm:.0f} rpm, 700 N gas force, cascade (Backward Euler)",
-                               out / f"event_{rpm:.0f}rpm.png")
-    for rpm in (8000.0, 7000.0):
+def euler_grid(fmu_dir, grid=None) -> dict:
+    """Both discretisations on one grid of applied gains (:data:`GRID`), per law and speed:
+    ``{law: {rpm: {"FE"|"BE": [[figures per inner gain] per outer gain]}}}`` (None where BE cannot
+    apply the gain: at or above 1/Ts)."""
+    grid = grid or GRID
+    out = {}
+    for law, laws in LAWS:
+        out[law] = {}
+        for rpm in RPMS:
+            cell = {}
+            for name, method in (("FE", 1), ("BE", 0)):
+                rows = []
+                for g_o in grid["outer"]:
+                    row = []
+                    for g_i in grid["inner"]:
+                        if method == 0 and max(g_o, g_i) * TS >= 1.0:
+                            row.append(None)
+                            continue
+                        _, m = _event(fmu_dir, rpm, laws, method=method, eta_outer=grid_eta(g_o, method),
+                                      eta_inner=grid_eta(g_i, method), eta_hold=hold_eta(method))
+                        row.append(dict(error=m["max_position_error"] if m["bounded"] else None,
+                                        landed=bool(m.get("landed")), landing=m.get("seating_velocity")))
+                    rows.append(row)
+                cell[name] = rows
+            out[law][f"{rpm:.0f}"] = cell
+    return out
+
+
+def grid_best(rows, grid=None, limited: bool = False) -> dict:
+    """The best point of one discretisation's grid: the smallest error, its gains and indices, and
+    where it lies (``edges``: the edges of the grid it lies on, none when it lies inside; with
+    ``limited``, Backward Euler, the highest gain below 1/Ts is the edge of its domain)."""
+    grid = grid or GRID
+    best, at = math.inf, None
+    for i, row in enumerate(rows):
+        for j, c in enumerate(row):
+            if c is not None and c["error"] is not None and c["error"] < best:
+                best, at = c["error"], (i, j)
+    if at is None:
+        return dict(error=None)
+    i, j = at
+    edges = []
+    for k, loop, n in ((i, "outer", len(grid["outer"])), (j, "inner", len(grid["inner"]))):
+        g = grid[loop]
+        if k == 0:
+            edges.append(f"{loop}: the grid's lowest gain")
+        elif k == n - 1:
+            edges.append(f"{loop}: the grid's highest gain")
+        elif limited and rows_limit(g, k):
+            edges.append(f"{loop}: the highest gain below 1/Ts")
+    return dict(error=best, i=i, j=j, g_outer=float(grid["outer"][i]), g_inner=float(grid["inner"][j]),
+                landed=rows[i][j]["landed"], landing=rows[i][j]["landing"], edges=edges)
+
+
+def be_fe_difference(grid_data: dict) -> dict:
+    """Backward against Forward Euler at the same applied gain, over every point where both ran:
+    the number of points, the largest difference of their errors [m], and the points where one
+    stayed bounded and the other did not."""
+    n, worst, split = 0, 0.0, 0
+    for by in grid_data.values():
+        for cell in by.values():
+            for row_b, row_f in zip(cell["BE"], cell["FE"]):
+                for b, f in zip(row_b, row_f):
+                    if b is None:
+                        continue
+                    n += 1
+                    if (b["error"] is None) != (f["error"] is None):
+                        split += 1
+                    elif b["error"] is not None:
+                        worst = max(worst, abs(b["error"] - f["error"]))
+    return dict(points=n, max_difference=worst, one_bounded=split)
+
+
+def rows_limit(g, k) -> bool:
+    """``g[k]`` is the highest of the gains ``g`` below 1/Ts (Backward Euler's limit)."""
+    return g[k] * TS < 1.0 <= g[k + 1] * TS
+
+
+def _fig_events(runs: dict, out: Path) -> list:
+    """The paper's Figs. 10-12: the reference, the paper's law and the default controller in the
+    same axes (position at 8000 rpm, velocity at 8000 rpm, position at 7000 rpm)."""
+    figs = [("fig10_position_8000rpm.png", 8000.0, "x", "Fig. 10: valve position, 8000 rpm"),
+            ("fig11_velocity_8000rpm.png", 8000.0, "v", "Fig. 11: valve velocity, 8000 rpm"),
+            ("fig12_position_7000rpm.png", 7000.0, "x", "Fig. 12: valve position, 7000 rpm")]
+    written = []
+    for name, rpm, what, title in figs:
+        fig, ax = plt.subplots(figsize=(8, 4.2))
+        ref = runs[("default controller", rpm)]
+        t = ref.time * 1e3
+        key, scale, unit = (("x_v", 1e3, "valve position [mm]") if what == "x" else ("v_v", 1.0, "valve velocity [m/s]"))
+        ax.plot(t, ref[f"lift.{key}_ref"] * scale, "k-", lw=1.2, label="desired (the lift profile)")
+        for law, style in (("the paper's law", "--"), ("default controller", "-")):
+            r = runs[(law, rpm)]
+            lab = ("the paper's law as printed, Backward Euler (paper_law)" if law == "the paper's law" else
+                   "the default controller (the paper's cascade with this project's additions)")
+            ax.plot(r.time * 1e3, r[f"hydraulic.{key}"] * scale, style, lw=1.0, label=lab)
+        on = t[ref["lift.x_v_ref"] > 0.0]
+        ax.set_xlim(on[0] - 0.5, on[-1] + 2.0)          # the event, and the landing after it
+        ax.set_xlabel("time [ms]")
+        ax.set_ylabel(unit)
+        ax.set_title(title + (" (in the paper a measurement; both curves here are simulations)" if rpm == 7000.0
+                              else " (simulated)"), fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=90)
+        plt.close(fig)
+        written.append(name)
+    return written
+
+
+def _fig_grid(grid_data: dict, best: dict, out: Path, grid=None):
+    """The error over the grid of applied gains (Forward Euler; Backward Euler is the part below
+    1/Ts in both gains), the best of each marked."""
+    grid = grid or GRID
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
+    for r, (law, _) in enumerate(LAWS):
+        for c, rpm in enumerate(RPMS):
+            ax = axes[r, c]
+            key = f"{rpm:.0f}"
+            E = np.array([[np.nan if x["error"] is None else x["error"] * 1e6 for x in row]
+                          for row in grid_data[law][key]["FE"]])
+            mesh = ax.pcolormesh(grid["inner"], grid["outer"], np.log10(E), shading="nearest", cmap="viridis")
+            fig.colorbar(mesh, ax=ax, label="log10 of the max position error [µm]")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.axvline(1 / TS, color="w", ls=":", lw=1)
+            ax.axhline(1 / TS, color="w", ls=":", lw=1)
+            ax.axvline(2 / TS, color="r", ls=":", lw=1)
+            for name, mk in (("BE", "o"), ("FE", "s")):
+                b = best[law][key][name]
+                if b.get("error") is not None:
+                    ax.plot(b["g_inner"], b["g_outer"], mk, mfc="none", mec="w" if name == "BE" else "r", ms=12,
+                            mew=2, label=f"best {name}: {b['error'] * 1e6:.1f} µm")
+            ax.set_xlabel("applied inner gain [1/s]")
+            ax.set_ylabel("applied outer gain [1/s]")
+            ax.set_title(f"{law}, {rpm:.0f} rpm", fontsize=10)
+            ax.legend(fontsize=8, loc="lower left")
+    fig.suptitle("One grid of applied gains: Forward Euler everywhere, Backward Euler below 1/Ts (white "
+                 "lines); red: 2/Ts", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "euler_grid.png", dpi=80)
+    plt.close(fig)
+
+
+def _rows(data: dict) -> list:
+    """The table's rows from the record's runs."""
+    rows = []
+    for r in data["runs"].values():
+        if "method" not in r:
+            rows.append([f"{r['rpm']:.0f}", r["law"], "", "", f"{r['max_position_error'] * 1e6:.1f}",
+                         f"{100 * r['max_position_error_rel']:.2f}", landing_text(r)])
+            continue
+        err = r.get("max_position_error") if r["bounded"] else None
+        rows.append([f"{r['rpm']:.0f}", r["law"], r["label"], _gains(r["eta_outer"], r["eta_inner"], r["method"]),
+                     "diverged" if err is None else f"{err * 1e6:.1f}",
+                     "diverged" if err is None else f"{100 * r['max_position_error_rel']:.2f}",
+                     landing_text(r) if r["status"] == "complete" else r["status"]])
+    return rows
+
+
+def report_controllers(out: Path, fmu_dir, grid=None) -> str:
+    """The paper's figures, the two discretisations on one grid, the paper's law's open choices,
+    the PID-PID alternative (module docstring)."""
+    grid = grid or GRID
+    data, runs = {"runs": {}, "paper_choices": {}}, {}
+    gd = euler_grid(fmu_dir, grid)
+    best = {law: {rpm: {name: grid_best(cell[name], grid, name == "BE") for name in ("BE", "FE")}
+                  for rpm, cell in by.items()} for law, by in gd.items()}
+    for law, laws in LAWS:
+        for rpm in RPMS:
+            key = f"{rpm:.0f}"
+            hold = ControllerParams().eta_hold
+            cases = [("BE, the defaults", 0, DEFAULT_ETA["outer"], DEFAULT_ETA["inner"], hold),
+                     ("FE, its defaults (inner eta 1/Ts)", 1, FE_DEFAULT_ETA["outer"], FE_DEFAULT_ETA["inner"], hold)]
+            for name, method in (("BE", 0), ("FE", 1)):
+                b = best[law][key][name]
+                if b.get("error") is not None:
+                    cases.append((f"{name}, its best on the grid", method, grid_eta(b["g_outer"], method),
+                                  grid_eta(b["g_inner"], method), hold_eta(method)))
+            for label, method, eta_o, eta_i, eta_h in cases:
+                res, m = _event(fmu_dir, rpm, laws, method=method, eta_outer=eta_o, eta_inner=eta_i, eta_hold=eta_h)
+                data["runs"][f"{key} {law}, {label}"] = dict(m, rpm=rpm, law=law, label=label, eta_outer=eta_o,
+                                                             eta_inner=eta_i, method=method)
+                if label == "BE, the defaults":
+                    runs[(law, rpm)] = res
+    for rpm in RPMS:
         for label, ctrl, params in (("PID-PID with feed-forward", "PIDCascadeController", {}),
                                     ("default controller, no hysteresis compensation", "CascadeController",
                                      {"controller__hysteresis_compensation": False})):
             m = metrics(simulate_system(_system(fmu_dir, ctrl, lift__rpm=rpm, **params)))
-            data[f"{rpm:.0f} {label}"] = m
-            rows.append([f"{rpm:.0f}", label, "", "", f"{m['max_position_error'] * 1e6:.1f}",
-                         f"{100 * m['max_position_error_rel']:.2f}", landing_text(m)])
-    (out / "controllers.json").write_text(json.dumps(data, indent=2))
-    return ("Gauss-Seidel, controller first, the physical wiring, 20 us, one engine cycle, nominal "
-            "parameters, 8 mm lift, 700 N gas force. The realisable Backward Euler law at eta is the "
-            "Forward Euler law at eta / (1 + eta Ts): the rows at the same applied gain are one law. "
-            "The best inner eta is the sweep's (report eta) at 8000 rpm, the outer law at BE's "
-            "default applied gain.\n\n" + _md_table(
-                ["rpm", "controller", "discretisation", "gains [1/s]", "max position error [um]",
-                 "[% of lift]", "seating velocity [m/s]"], rows))
+            data["runs"][f"{rpm:.0f} {label}"] = dict(m, rpm=rpm, law=label)
+    for label, what, params in PAPER_CHOICES:
+        for rpm in RPMS:
+            _, m = _event(fmu_dir, rpm, dict(PAPER_LAW), **params)
+            data["paper_choices"][f"{rpm:.0f} {label}"] = dict(m, what=what, undone=params)
+    figs = _fig_events(runs, out)
+    _fig_grid(gd, best, out, grid)
+    data["grid"] = dict(outer=list(map(float, grid["outer"])), inner=list(map(float, grid["inner"])))
+    (raw_dir(out) / "controllers-grid.json").write_text(json.dumps(dict(data["grid"], runs=gd), indent=1,
+                                                                  default=_json_default))
+    data["best"] = best
+    data["be_fe"] = be_fe_difference(gd)
+    (out / "controllers.json").write_text(json.dumps(data, indent=1, default=_json_default))
+    return controllers_text(data, figs)
 
 
-def report_force(out: Path, fmu_dir) -> str:
-    with_gas = simulate_system(_system(fmu_dir))
-    no_gas = simulate_system(_system(fmu_dir, hydraulic__F_gas_peak=0.0))
-    dF = with_gas["servo.F_load"] - no_gas["servo.F_load"]
-    dFz = with_gas["servo.F_z"] - no_gas["servo.F_z"]
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    t = with_gas.time * 1e3
-    ax.plot(t, with_gas["hydraulic.F_gas"], label="gas force on the valve [N]")
-    ax.plot(t, dF, label="its share of the hydraulic force at the piezo, W dF_sk [N]")
-    ax.set_xlabel("time [ms]")
-    ax.set_xlim(2.5, 5.0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "force_at_piezo.png", dpi=100)
-    plt.close(fig)
-    d = dict(F_gas_peak=float(with_gas["hydraulic.F_gas"].max()), dF_load_peak=float(np.abs(dF).max()),
-             dF_z_peak=float(np.abs(dFz).max()), F_load_peak=float(np.abs(with_gas["servo.F_load"]).max()))
-    (out / "force.json").write_text(json.dumps(d, indent=2))
-    return _md_table(["quantity", "value [N]"], [
-        ["gas force on the valve, peak", f"{d['F_gas_peak']:.0f}"],
-        ["part of the hydraulic force at the piezo caused by it (W dF_sk), peak", f"{d['dF_load_peak']:.1f}"],
-        ["hydraulic force at the piezo, peak, with the gas force (W F_sk)", f"{d['F_load_peak']:.1f}"],
-        ["change of the stack force F_z, peak (mostly the controller's own reaction: it drives the servo "
-         "harder to build the opening pressure)", f"{d['dF_z_peak']:.0f}"],
-    ])
+def _json_default(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    raise TypeError(type(x).__name__)
 
 
-ETAS = {"outer": np.logspace(2.5, 6.0, 8), "inner": np.logspace(3.0, 6.5, 8)}
+def _identity(d: dict) -> str:
+    """What the grid shows of BE and FE at the same applied gain (:func:`be_fe_difference`)."""
+    if d["max_difference"] == 0.0 and d["one_bounded"] == 0:
+        return f"at each of the {d['points']} points where both ran their errors are the same to the bit"
+    return (f"over the {d['points']} points where both ran the largest difference of their errors is "
+            f"{d['max_difference'] * 1e6:.3g} um ({d['one_bounded']} points bounded with one and not the other)")
 
 
-def eta_sweep(fmu_dir, etas=None) -> dict:
-    """Max tracking error [m] against eta, per loop, both methods, nominal model and -20 %
-    mismatch, on the paper's laws (:data:`PAPER_LAW`: the claims are about them); ``inf`` for
-    a run that diverged or lost the valve. Keys ``(loop, "method, model")``.
-
-    Each sweep varies the eta of one loop over three and a half decades; the other loop is at the
-    same applied gain for both methods (inner 3.3e4, BE's gain at eta 1e5; outer 8.3e3, BE's at
-    its default 1e4), so the sweep compares the methods, not two settings of the other loop.
-    """
-    etas = etas or ETAS
-    m0 = ControllerModel()
-    mismatch = {"controller__model__K_q": 0.8 * m0.K_q, "controller__model__a_hyst": 0.8 * m0.a_hyst}
-    laws = {f"controller__{k}": v for k, v in PAPER_LAW.items()}
-    data = {}
-    for loop in ("outer", "inner"):
-        for method, label in ((0, "Backward Euler"), (1, "Forward Euler")):
-            # the other loop at the same applied gain for both methods (3.3e4 inner, 8.3e3 outer)
-            other = ({"controller__eta_inner": eta_for(effective_eta(1e5, 0), method)} if loop == "outer" else
-                     {"controller__eta_outer": eta_for(effective_eta(DEFAULT_ETA["outer"], 0), method)})
-            for mm_label, mm in (("nominal model", {}), ("-20 % mismatch", mismatch)):
-                errs = []
-                for eta in etas[loop]:
-                    res = simulate_system(_system(fmu_dir, controller__method=method, **laws,
-                                                  **{f"controller__eta_{loop}": float(eta)}, **other, **mm),
-                                          raise_on_error=False)
-                    m = metrics(res)
-                    e, e_any = m.get("max_position_error", np.nan), m.get("max_position_error_any", np.nan)
-                    ok = res.status == "complete" and np.isfinite(e_any) and e_any < LIFT
-                    errs.append(e if ok else float("inf"))
-                data[(loop, f"{label}, {mm_label}")] = errs
-    return data
+def _where(b: dict) -> str:
+    return "inside the grid" if not b["edges"] else "; ".join(b["edges"])
 
 
-def plot_eta_sweep(data: dict, etas: dict, path: Path):
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True)
-    Ts = ControllerParams().Ts
-    for ax, loop in zip(axes, ("outer", "inner")):
-        x = etas[loop]
-        for (lp, key), errs in data.items():
-            if lp != loop:
-                continue
-            e = np.array(errs)
-            f = np.isfinite(e)
-            style = "o-" if key.startswith("Backward") else "s--"
-            line, = ax.loglog(x[f], e[f] * 1e6, style, label=key, alpha=1.0 if "mismatch" in key else 0.55)
-            if (~f).any():
-                ax.loglog(x[~f], np.full((~f).sum(), 9e3), "x", color=line.get_color(), ms=10, mew=2)
-        ax.axvline(2 / Ts, color="k", ls=":", lw=1)
-        ax.text(2 / Ts, 12, " 2/Ts (FE limit of eq. 39)", fontsize=8)
-        ax.axvline(1 / Ts, color="grey", ls=":", lw=1)
-        ax.set_xlabel(f"eta of the {loop} loop [1/s]")
-        ax.set_title("outer loop swept (eta_inner = 1e5)" if loop == "outer" else "inner loop swept (eta_outer = 1e4)")
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("max position error during the event [µm]\n(x: diverged, or the valve lost)")
-    axes[1].legend(fontsize=8)
-    fig.suptitle("Closed loop on the co-simulated FMUs, the paper's laws, 8000 rpm, 20 µs, Gauss-Seidel")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-
-
-def eta_tables(data: dict, etas: dict) -> str:
-    text = ""
-    for loop in ("outer", "inner"):
-        keys = [k for (lp, k) in data if lp == loop]
-        rows = [[f"{eta:.3g}"] + [("diverged" if not math.isfinite(data[(loop, k)][i]) else f"{data[(loop, k)][i] * 1e6:.0f}")
-                                  for k in keys] for i, eta in enumerate(etas[loop])]
-        text += f"\n**eta of the {loop} loop** (max position error during the event, um)\n\n"
-        text += _md_table([f"eta_{loop} [1/s]"] + keys, rows)
-    return text
-
-
-def report_eta(out: Path, fmu_dir, etas=None) -> str:
-    """The eta sweep (:func:`eta_sweep`): figure, JSON and tables."""
-    etas = etas or ETAS
-    data = eta_sweep(fmu_dir, etas)
-    plot_eta_sweep(data, etas, out / "eta_sweep.png")
-    js = {loop: {"eta": list(map(float, etas[loop])),
-                 **{k: [None if not math.isfinite(v) else v for v in errs] for (lp, k), errs in data.items() if lp == loop}}
-          for loop in ("outer", "inner")}
-    (out / "eta_sweep.json").write_text(json.dumps(js, indent=2))
-    return ("The paper's law as printed (paper_law, every addition off): the claims are about it. "
-            "The other loop at the same applied gain for both methods; the realisable BE law at eta "
-            "is the FE law at eta / (1 + eta Ts), so a BE point is an FE point further left.\n"
-            + eta_tables(data, etas))
+def controllers_text(data: dict, figs=("fig10_position_8000rpm.png", "fig11_velocity_8000rpm.png",
+                                       "fig12_position_7000rpm.png")) -> str:
+    """The report's text from its record (``controllers.json``)."""
+    head = ("Gauss-Seidel, controller first, the physical wiring, 20 us, one engine cycle, nominal parameters, "
+            "8 mm lift, 700 N gas force.\n\n")
+    figs_md = "".join(f"![{f.split('_')[0]}]({f})\n" for f in figs)
+    best_rows = []
+    for law, by in data["best"].items():
+        for rpm, cell in by.items():
+            for name in ("BE", "FE"):
+                b = cell[name]
+                if b.get("error") is None:
+                    best_rows.append([rpm, law, name, "-", "-", "-", "none bounded"])
+                    continue
+                best_rows.append([rpm, law, name, f"{b['g_outer']:.3g}", f"{b['g_inner']:.3g}",
+                                  f"{b['error'] * 1e6:.1f}", _where(b)])
+    g = data["grid"]
+    return (head + figs_md + "\n**Backward and Forward Euler on one grid** of the gains the laws apply, "
+            f"{len(g['outer'])} x {len(g['inner'])} points (outer {g['outer'][0]:.3g}-{g['outer'][-1]:.3g}, "
+            f"inner {g['inner'][0]:.3g}-{g['inner'][-1]:.3g} 1/s, log-spaced); Backward Euler at the points "
+            "below its limit 1/Ts = 5e+04 in both loops. At the same applied gain the two are one law in this "
+            "implementation (BE at eta is FE at eta / (1 + eta Ts), every gain mapped): " + _identity(data["be_fe"])
+            + ", so Forward Euler's best is never worse: it reaches every gain Backward Euler reaches, and more.\n\n"
+            + _md_table(["rpm", "law", "method", "best applied outer gain [1/s]", "inner [1/s]",
+                         "max position error [um]", "where the best lies"], best_rows)
+            + "\n![grid](euler_grid.png)\n\n" + _md_table(
+                ["rpm", "controller", "discretisation", "gains [1/s]", "max position error [um]", "[% of lift]",
+                 "seating velocity [m/s]"], _rows(data)))

@@ -1,18 +1,25 @@
 """Reports: the paper's figures and claims, measured on the co-simulated FMUs.
 
 ``camless-fmu report NAME`` runs one of these and writes a markdown table and figures into
-``docs/results/`` (or ``--out``). Every number in ``docs/results.md`` comes from here.
+``docs/results/`` (or ``--out``), the raw points its tables are made from into ``raw/`` there
+(:data:`~camless_fmu.analysis.report_common.RAW`, not kept with the documents), and the JSON record
+the documents' quoted sentences are made from (:mod:`camless_fmu.analysis.quotes`). Every figure in
+``docs/results.md`` comes from here.
 
-* ``controllers``: the 8000 and 7000 rpm events (the paper's Figs. 10-12) with the cascade
-  (Backward and Forward Euler, hysteresis compensation on and off) and the PID-PID cascade.
+* ``controllers``: the paper's Figs. 10-12 with the paper's law and the default controller,
+  Backward and Forward Euler on one grid of applied gains, the paper's law with the choices the
+  printed law leaves open undone, the PID-PID cascade (:mod:`camless_fmu.analysis.controllers_report`).
 * ``force``: claim (c), the part of the force at the piezo that the gas load causes.
 * ``eta``: claims (a) and (b) in closed loop: an eta sweep for both methods with a model mismatch.
 * ``error-models``: claims (a) and (b) on the discrete error models (38)-(41) themselves.
 * ``coupling``: coupling error of the co-simulation against the tightly coupled reference.
 * ``loops``: hysteresis loops of the sandwich and the Preisach model.
+* ``faults``: the fault scenarios (``scenarios/fault-*.toml``).
 * ``hosts``: the closed-loop figures in every host (:mod:`camless_fmu.analysis.hosts_report`).
+* ``orders``: every schedule and communication step (:mod:`camless_fmu.analysis.schedules_report`).
 * ``robustness``: the controller at its defaults on plants that differ from its model
   (:mod:`camless_fmu.analysis.robustness`).
+* ``ablation``: each addition to the paper's law switched off alone (:mod:`camless_fmu.analysis.ablation`).
 * ``learning``: the controller learning from past cycles (:mod:`camless_fmu.analysis.learning_report`).
 """
 
@@ -46,7 +53,8 @@ __all__ = ["REPORTS", "run_report"]
 
 from camless_fmu.analysis.report_common import LIFT, PAPER_LAW  # noqa: E402,F401
 from camless_fmu.analysis.report_common import md_table as _md_table, system_with as _system  # noqa: E402
-from camless_fmu.analysis.controllers_report import report_controllers, report_eta, report_force  # noqa: E402
+from camless_fmu.analysis.controllers_report import report_controllers  # noqa: E402
+from camless_fmu.analysis.eta_report import report_eta, report_force  # noqa: E402
 
 
 def report_error_models(out: Path, fmu_dir=None) -> str:
@@ -207,11 +215,13 @@ def splice(doc: Path, name: str, text: str, out: Path | None = None) -> bool:
 def run_report(name: str, out="docs/results", fmu_dir="fmus", docs=None) -> Path:
     """Run report ``name`` (or ``all``) into ``out``; splice each report's text, and the
     sentences that quote its figures, into the documents ``docs`` (default: every ``*.md``
-    beside ``out`` and the ``README.md`` above them) that carry its markers."""
+    beside ``out`` and in its ``decisions/`` folder, and the ``README.md`` above them) that carry
+    its markers."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     docs = ([Path(d) for d in docs] if docs is not None
-            else sorted(out.parent.glob("*.md")) + [out.parent.parent / "README.md"])
+            else sorted(out.parent.glob("*.md")) + sorted((out.parent / "decisions").glob("*.md"))
+            + [out.parent.parent / "README.md"])
     names = list(REPORTS) if name == "all" else [name]
     for n in names:
         if n not in REPORTS:
