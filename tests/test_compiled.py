@@ -109,7 +109,12 @@ def test_compiled_and_python_step_paths_give_the_same_trajectories(tmp_path):
     """Every closed-loop case of tests/golden.py (the monolithic loop in configurations that take
     every branch of the cores, and the master under Jacobi and a source-first order) run with
     the compiled modules and with the Python ones, on this machine: every signal at every sample
-    equal to the bit."""
+    equal to the bit. The first run must have loaded every compiled module (else it would run the
+    Python modules too, and the comparison would compare them with themselves): it fails if not."""
+    loaded = _loaded(pure=False)
+    assert loaded and all(loaded.values()), \
+        f"the compiled step path is not loaded: {sorted(m for m, c in loaded.items() if not c)} (pip install -e .)"
+    assert not any(_loaded(pure=True).values())
     out = {}
     for pure in (False, True):
         f = tmp_path / f"{pure}.npz"

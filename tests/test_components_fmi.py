@@ -9,6 +9,7 @@ import pytest
 from scipy import signal
 
 from camless_fmu.fmi.registry import SPECS
+from camless_fmu.physics.piezo import PreisachOperator
 from camless_fmu.physics.rest import hold_point
 from camless_fmu.physics.params import HydraulicParams, LiftProfileParams, PiezoElectricalParams, ServoValveParams
 
@@ -91,7 +92,12 @@ def test_hysteresis_loop_width(fmu, runner, model):
         # sandwich model: V_a clamps at +-V_h, so the branches are D_x V_h either side
         assert width == pytest.approx(2 * p.D_x * p.V_h, rel=0.05)
     else:
-        assert 0.3 * 2 * p.D_x * p.V_h < width < 3 * 2 * p.D_x * p.V_h
+        # the Preisach operator applied to the input itself, quasi-statically (R_0 C_z = 2.5 us
+        # settles within each step, so V_z crosses every relay's threshold in the sample V_in
+        # does): measured equal to the bit
+        P = PreisachOperator(p.V_max, 2.0 * p.V_h, p.preisach_cells)
+        static = _loop_width(np.array([p.D_x * P(v) for v in V_in]), V_in, 75.0)
+        assert width == pytest.approx(static, rel=1e-12)
     assert max(xs) == pytest.approx(p.D_x * (150 - (p.V_h if model == 0 else 0)), rel=0.03)
 
 
@@ -263,8 +269,14 @@ def test_several_instances_and_reset(fmu, runner):
     for _ in range(100):
         a.step(20e-6)
         b.step(20e-6)
-    assert a.get("x_sk") == pytest.approx(2 * b.get("x_sk"), rel=0.2)   # different W, same x scale
-    assert a.get("x_sk") != b.get("x_sk")
+    # each at its own static position, x_SK = W x with c_n(W) x = K_x dx_p + W F_sk (eq. 17; F_sk
+    # at its start value): 2 ms is 19 time constants of the mechanics' decay, so the transient left
+    # is below 1e-8 of the stroke (measured 5e-10 and 6e-10 relative with W = 10 and 5)
+    F_sk = next(q.start for q in SPECS["MechanicalServoValve"].inputs if q.name == "F_sk")
+    for inst, W in ((a, 10.0), (b, 5.0)):
+        sv = ServoValveParams(W=W)
+        assert inst.get("x_sk") == pytest.approx(W * (sv.K_x * 30e-6 + W * F_sk) / sv.c_n, rel=3e-9)
+    assert ServoValveParams().W == 10.0
     alone = runner(fmu("MechanicalServoValve"), name="alone")      # a without b beside it
     alone.init_done()
     alone.set(dx_p=30e-6)

@@ -1,5 +1,8 @@
 """The cascade controller: the paper's claims on the error models, and in closed loop."""
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,6 +15,7 @@ from camless_fmu.cosim.system import default_system
 
 TS = 20e-6
 LIFT = 8e-3
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 
 
 # -- claims (a) and (b) on the discrete error models (38)-(41) -------------------------------------
@@ -45,6 +49,72 @@ def test_error_under_imperfect_cancellation():
     # ... but only Backward Euler goes on reducing it beyond 2/Ts
     big = [error_recursion("backward", eta, TS, delta[:200])[-1] for eta in (1e6, 1e7, 1e8)]
     assert big[0] > big[1] > big[2] > 0
+
+
+def _inner_loop_under_a_cancellation_error(method: int, eta: float, delta: float, n: int = 300):
+    """The realised inner law (``CascadeController.inner``, the paper's law: no integral, no
+    switching term, no voltage limit within reach) on its own model of the mechanics sampled by
+    Forward Euler, x(k+1) = x(k) + Ts (A_n x + B_n u + Delta): the sliding variable
+    s = lambda e + e' of every sample, the reference resting."""
+    p = ControllerParams(paper_law=True, method=method, eta_inner=eta, hysteresis_compensation=False,
+                         V_min=-1000.0, V_max=1000.0)
+    c = CascadeController(p)
+    m = c.m
+    c.holding = False                       # in flight: eta_inner, not eta_hold
+    x_ref = x = c.x_p_ref_prev             # at the reference the controller starts from, at rest
+    v, s = 0.0, []
+    for _ in range(n):
+        u = c.inner(x_ref, x, v)
+        s.append(p.lambda_inner * (x_ref - x) - v)
+        a = (-m.c_n * x - m.b_n * v) / m.a_n + m.K_x * m.b_hyst / m.a_n * u + delta
+        x, v = x + TS * v, v + TS * a
+    return np.array(s)
+
+
+@pytest.mark.parametrize("method, eta", [(0, 1e4), (0, 1e6), (1, 1e4), (1, 5e4)])
+def test_the_realised_law_under_a_cancellation_error(method, eta):
+    """What the implemented law does with a cancellation error Delta (an acceleration its model
+    does not know), against the paper's recursions. The realised Backward Euler law applies the
+    gain eta_BE = eta / (1 + eta Ts) in the law (35), so its sliding variable obeys
+    s(k+1) = s(k) / (1 + eta Ts) - Ts Delta: the Forward Euler recursion (39) at eta_BE, which
+    passes Ts Delta, where (41) passes Ts Delta / (1 + eta Ts). So it settles at
+    -Delta (1 + eta Ts) / eta, not at (41)'s -Delta / eta: with eta = 1e6 twenty-one times more, and
+    never below Ts Delta however large eta is. "BE = FE at eta / (1 + eta Ts)" is a property of
+    this implementation, not of (41)."""
+    delta = 50.0
+    s = _inner_loop_under_a_cancellation_error(method, eta, delta)
+    applied = eta / (1.0 + eta * TS) if method == 0 else eta
+    step = s[:-1] * (1.0 - TS * applied) - TS * delta            # (39) at the applied gain
+    assert np.abs(s[1:] - step).max() < 1e-12 * np.abs(s).max()
+    assert s[-1] == pytest.approx(-delta / applied, rel=1e-9)
+    if method == 0:
+        paper = -np.array(error_recursion("backward", eta, TS, np.full(len(s), delta)))   # (41), same sign
+        assert paper[-1] == pytest.approx(-delta / eta, rel=1e-9)
+        assert s[-1] / paper[-1] == pytest.approx(1.0 + eta * TS, rel=1e-9)
+        step41 = (s[:-1] - TS * delta) / (1.0 + eta * TS)        # what (41) would give from each sample
+        assert np.abs(s[1:] - step41).max() > 0.5 * TS * delta * eta * TS / (1.0 + eta * TS)
+
+
+@pytest.mark.parametrize("paper_law", [False, True])
+def test_backward_euler_is_forward_euler_at_the_gains_it_applies(paper_law):
+    """In this implementation Backward Euler at eta is Forward Euler at eta / (1 + eta Ts), every
+    gain of the law mapped (outer, inner and holding): the same valve trajectory and drive, to
+    the bit, in the monolithic loop. Mapping only the outer and the inner gain is another law in
+    the dwell of the default controller, which holds with min(eta_inner, eta_hold)."""
+    from camless_fmu.studies.monolithic import ActuatorConfig, simulate_monolithic
+
+    def run_(method, **gains):
+        cfg = ActuatorConfig(controller=ControllerParams(method=method, paper_law=paper_law, **gains))
+        return simulate_monolithic(cfg, step=TS)
+
+    p = ControllerParams()
+    be = run_(0)
+    ba = lambda eta: eta / (1.0 + eta * TS)  # noqa: E731 - the gain Backward Euler applies
+    fe = run_(1, eta_outer=ba(p.eta_outer), eta_inner=ba(p.eta_inner), eta_hold=ba(p.eta_hold))
+    assert np.array_equal(be["x_v"], fe["x_v"]) and np.array_equal(be["V_in"], fe["V_in"])
+    if not paper_law:
+        partly = run_(1, eta_outer=ba(p.eta_outer), eta_inner=ba(p.eta_inner))
+        assert not np.array_equal(be["V_in"], partly["V_in"])
 
 
 def test_backward_euler_gain_of_the_realisable_law():
@@ -216,13 +286,26 @@ def test_pid_pid_cascade_swapped_in(fmu_dir):
         assert m["max_position_error_rel"] < 0.02 and m["seating_velocity"] < 0.3
 
 
+def _recorded(name: str) -> dict:
+    """A report's record (``docs/results/NAME``): what the documents quote."""
+    return json.loads((RESULTS / name).read_text())
+
+
+#: how far floating point moves a closed-loop figure between machines, relative (tests/golden.py
+#: measures it per figure: all below 1e-6 of the figure, the landing speeds the widest)
+MACHINE = 1e-6
+
+
 def test_gas_force_reaches_the_piezo_as_a_few_newtons(fmu_dir):
+    """Claim (c): the 700 N on the valve reach the piezo as a few newtons. The figure is the
+    recorded run's (``camless-fmu report force``); the claim, "a few", is the bound."""
     s1, s0 = default_system(fmu_dir), default_system(fmu_dir)
     s0.component("hydraulic").parameters["F_gas_peak"] = 0.0
     r1, r0 = simulate_system(s1), simulate_system(s0)
     dF = np.abs(r1["servo.F_load"] - r0["servo.F_load"]).max()
     assert r1["hydraulic.F_gas"].max() == pytest.approx(700.0)
-    assert 1.0 < dF < 35.0                      # measured 7.1 N: 1.0 % of the gas force
+    assert dF == pytest.approx(_recorded("force.json")["dF_load_peak"], rel=MACHINE)
+    assert dF < 0.02 * 700.0
 
 
 LAWS = {"controller__paper_law": True}   # the paper's law as printed (analysis.reports.PAPER_LAW)
@@ -230,28 +313,48 @@ LAWS = {"controller__paper_law": True}   # the paper's law as printed (analysis.
 
 @pytest.mark.slow
 def test_found_in_closed_loop_inner_loop(fmu_dir):
-    be = {eta: run(fmu_dir, controller__eta_inner=eta, **LAWS)["max_position_error"] for eta in (3.16e4, 1e5, 1e6)}
-    fe = {eta: run(fmu_dir, controller__method=1, controller__eta_inner=eta, **LAWS)["max_position_error"]
-          for eta in (1e5, 1e6)}
-    # Backward Euler contracts for every eta: bounded at each (the error is not monotone in eta
-    # in the paper's law: 0.43 mm at 3.2e4, 0.58 mm at 1e5; the eta report has the sweep)
-    assert all(e < 0.2 * 8e-3 for e in be.values())        # the paper law tracks within 7-8 %
-    # Forward Euler: beyond 2/Ts the error grows (bounded by saturation; measured 3.7 times)
-    assert fe[1e6] > 2 * fe[1e5]
+    """The eta report's inner sweep on the paper's law (the outer law at the same applied gain for
+    both methods), at three points: each figure is the recorded run's (``camless-fmu report
+    eta``, docs/results/eta_sweep.json). Backward Euler stays bounded at every eta; Forward Euler
+    beyond its limit 2/Ts loses more than twice the error it has at the limit."""
+    from camless_fmu.analysis.controllers_report import DEFAULT_ETA, effective_eta, eta_for
+
+    sweep = _recorded("eta_sweep.json")["inner"]
+    outer = effective_eta(DEFAULT_ETA["outer"], 0)
+    got = {}
+    for method, label in ((0, "Backward Euler"), (1, "Forward Euler")):
+        for eta in (1e5, 1e6):
+            i = min(range(len(sweep["eta"])), key=lambda k: abs(sweep["eta"][k] / eta - 1))
+            e = run(fmu_dir, controller__method=method, controller__eta_inner=eta,
+                    controller__eta_outer=eta_for(outer, method), **LAWS)["max_position_error"]
+            assert e == pytest.approx(sweep[f"{label}, nominal model"][i], rel=MACHINE), (label, eta)
+            got[(method, eta)] = e
+    assert all(got[(0, eta)] < LIFT for eta in (1e5, 1e6))
+    assert got[(1, 1e6)] > 2 * got[(1, 1e5)]
 
 
 @pytest.mark.slow
 def test_found_in_closed_loop_outer_loop(fmu_dir):
-    """Claim (b) on the outer law of the paper (62), Backward Euler: a larger eta, a smaller
-    error (measured 0.58 mm at 1e4, 0.10 mm at 1e5); the default controller is far below both,
-    and under a -20 % mismatch (flow gain and band) it stays within three times its nominal
-    error while the paper's law is dominated by the mismatch."""
-    m4 = run(fmu_dir, controller__eta_outer=1e4, **LAWS)["max_position_error"]
-    m5 = run(fmu_dir, controller__eta_outer=1e5, **LAWS)["max_position_error"]
-    assert m5 < 0.5 * m4
+    """Claim (b) on the outer law of the paper (62), Backward Euler, in the eta report's sweep
+    (the inner law at the same applied gain for both methods): the error falls from eta_outer =
+    1e4 to 1e5 and rises again beyond, where the applied gain nears 1/Ts; the figures are the
+    recorded run's (``camless-fmu report eta``). The default controller is far below both, and
+    under a -20 % mismatch (flow gain and band) it stays within three times its nominal error
+    while the paper's law is dominated by the mismatch: those bounds are the claims' (factors of
+    2 to 5), the figures are pinned by the eta report's records."""
+    from camless_fmu.analysis.controllers_report import effective_eta, eta_for
+
+    sweep = _recorded("eta_sweep.json")["outer"]
+    inner = eta_for(effective_eta(1e5, 0), 0)             # as the eta report sets it
+    e = {}
+    for eta in (1e4, 1e5, 1e6):
+        i = min(range(len(sweep["eta"])), key=lambda k: abs(sweep["eta"][k] / eta - 1))
+        e[eta] = run(fmu_dir, controller__eta_outer=eta, controller__eta_inner=inner, **LAWS)["max_position_error"]
+        assert e[eta] == pytest.approx(sweep["Backward Euler, nominal model"][i], rel=MACHINE), eta
+    assert e[1e5] < e[1e4] and e[1e6] > e[1e5]
     m0 = ControllerModel()
     mm = {"controller__model__K_q": 0.8 * m0.K_q, "controller__model__a_hyst": 0.8 * m0.a_hyst}
     nominal = run(fmu_dir)["max_position_error"]
-    assert nominal < 0.5 * m5
+    assert nominal < 0.5 * e[1e5]
     assert run(fmu_dir, **mm, **LAWS)["max_position_error"] > 5 * nominal
     assert run(fmu_dir, **mm)["max_position_error"] < 3 * nominal

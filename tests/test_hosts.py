@@ -22,10 +22,12 @@ def test_libcosim_runs_the_actuator_like_the_master(fmu_dir):
     lc = run_libcosim(system, 0.015, record=rec)
     ours = simulate_system(system, scheme="jacobi", record=rec)
     assert lc.status == "complete" and lc.steps_done == 750
-    # libcosim's fixed-step algorithm is Jacobi; after the first step the trajectories agree
-    # (measured: 1.1e-14 m)
+    # libcosim's fixed-step algorithm is Jacobi; after the first step the trajectories agree to
+    # the rounding of the time each host hands the FMUs (measured 2.2e-16 m, 3.7e-10 V and 7.8e-18 m;
+    # the bands are ten times that, rounded up)
+    band = {"hydraulic.x_v": 3e-15, "controller.V_in": 4e-9, "lift.x_v_ref": 1e-16}
     for k in rec:
-        np.testing.assert_allclose(lc[k][1:], ours[k][1:], rtol=0, atol=1e-6 * max(1.0, np.abs(ours[k]).max()))
+        np.testing.assert_allclose(lc[k][1:], ours[k][1:], rtol=0, atol=band[k])
     assert lc["hydraulic.x_v"].max() > 0.9 * LIFT
 
 

@@ -321,19 +321,18 @@ def test_the_report_host_and_the_fmus_through_the_master_learn_alike(fmu_dir, sc
 @pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
 def test_compiled_and_python_learning_give_the_same_trajectory(scheme):
     """Five cycles with learning, once with the compiled step path and once with the Python
-    modules: the same valve trajectory and the same correction, to the bit."""
+    modules: the same valve trajectory and the same correction, to the bit. Each run says which
+    modules it loaded compiled: the first must have loaded every one (else the test would compare
+    the Python modules with themselves, and it fails), the second none."""
     import json
     import os
     import subprocess
     import sys
 
-    from camless_fmu import _compiled
-
-    if _compiled.pure_requested() or not _compiled.compiled_modules():
-        pytest.skip("the compiled step path is not in use")
     code = ("import json; from camless_fmu.studies.cycles import run_cycles; "
+            "from camless_fmu._compiled import compiled_modules; "
             f"r = run_cycles(5, {scheme!r}, params={{'controller': {{'learning': True}}}}, traces=True); "
-            "print(json.dumps([r['cycles'][-1]['x_v'], r['host'].controller.learner.u]))")
+            "print(json.dumps([r['cycles'][-1]['x_v'], r['host'].controller.learner.u, compiled_modules()]))")
     out = []
     for pure in (False, True):
         env = {k: v for k, v in os.environ.items() if k != "CAMLESS_FMU_PURE"}
@@ -342,7 +341,11 @@ def test_compiled_and_python_learning_give_the_same_trajectory(scheme):
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
         assert r.returncode == 0, r.stderr
         out.append(json.loads(r.stdout))
-    assert out[0] == out[1]
+    compiled, pure = out[0][2], out[1][2]
+    assert compiled and all(compiled.values()), \
+        f"the compiled step path is not loaded: {sorted(m for m, c in compiled.items() if not c)} (pip install -e .)"
+    assert not any(pure.values())
+    assert out[0][:2] == out[1][:2]
 
 
 def test_harder_landings_pairs_each_plant_with_itself_without_learning():
@@ -454,9 +457,9 @@ def test_the_learning_holds_with_the_flip_at_rest_and_a_settled_hold_after_the_s
     def holds(scheme, controller, cycles=4, plant=None):
         seen = []
         r = run_cycles(cycles, scheme, params=_sets(controller, plant), traces=True,
-                       each=lambda host, k: seen.append((host.controller._hb, host.controller.settle_now)))
+                       each=lambda host, k: seen.append(host.controller.hold_rule[:2]))
         c = r["host"].controller
-        return seen, r, (c._ramp_now, c.learner.lead + c.learner.delay)
+        return seen, r, (c.hold_rule[2], c.learner.lead + c.learner.delay)
 
     Ts = ControllerParams().Ts
     settle = round(ControllerParams().learning_settle / Ts)
@@ -481,3 +484,39 @@ def test_the_learning_holds_with_the_flip_at_rest_and_a_settled_hold_after_the_s
     assert max(share["host"].controller.learner.u[:8]) > 0.0      # before the lift-off, to take
     _, without_share, _ = holds("jacobi", {"learning": True, "learning_charge": 0.0}, 3, late)
     assert [c["x_v"] for c in share["cycles"]] == [c["x_v"] for c in without_share["cycles"]]
+
+
+# -- the host from the command line ----------------------------------------------------------------
+def test_camless_fmu_loop_prints_the_figures_of_each_cycle(tmp_path, capsys):
+    """``camless-fmu loop``: the cycles of :func:`run_cycles` with the parameters, the order and
+    the speeds given, printed and written as the host computes them."""
+    import json
+
+    from camless_fmu.cli import main
+
+    out = tmp_path / "loop.json"
+    assert main(["loop", "--cycles", "2", "--order", "plant first", "--rpm", "8000,7000",
+                 "--set", "controller.learning=1", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    got = json.loads(out.read_text())
+    want = run_cycles(2, "gauss-seidel", ("lift", "hydraulic", "servo", "piezo", "controller"),
+                      {"controller": {"learning": True}}, [8000.0, 7000.0])["cycles"]
+    assert [c["error"] for c in got["cycles"]] == [c["error"] for c in want]
+    assert [c["rpm"] for c in got["cycles"]] == [8000.0, 7000.0] and got["parameters"] == {"controller": {"learning": True}}
+    assert f"    2    7000  {100 * want[1]['error']:9.3f}" in printed
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["--cycles", "1.5"], "--cycles 1.5: the loop runs whole engine cycles"),
+    (["--set", "controller.eta=3"], "controller.eta: component controller has no parameter 'eta'"),
+    (["--set", "lift.rpm=0"], "lift.rpm = 0 1/min is outside its range [1, 20000] 1/min"),
+    (["--rpm", "8000,fast"], "--rpm '8000,fast': expected a speed"),
+    (["--order", "lift,controller"], "--order 'lift,controller': a named order"),
+    (["--set", "valve.lift=1"], "valve.lift: the loop has no component 'valve'"),
+])
+def test_camless_fmu_loop_refuses_bad_input_in_one_line(argv, expected, capsys):
+    from camless_fmu.cli import main
+
+    assert main(["loop", *argv]) == 1
+    err = capsys.readouterr().err
+    assert expected in err and err.count("\n") == 1, err

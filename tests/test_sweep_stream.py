@@ -13,9 +13,7 @@ import time
 
 import pytest
 
-pytest.importorskip("dask.distributed")
-
-from camless_fmu.studies.sweep import SweepError, run_sweep  # noqa: E402
+from camless_fmu.studies.sweep import SweepError, run_sweep
 
 #: a grid with a failing point per speed: each value within its declared range, the piezo FMU
 #: refuses C_z = 1e-6 F at its first step (the coupling k^2 = D_x D_y K_x / C_z reaches 5)
