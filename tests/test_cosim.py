@@ -296,13 +296,16 @@ def test_every_shipped_scenario_parses(path):
 
 
 def test_generated_fmu_tables_are_current():
-    """docs/fmus.md and the README's table of the FMUs are what the generator writes from the
-    specs (run: python -m camless_fmu.analysis.docgen)."""
-    from camless_fmu.analysis.docgen import COMMAND, between_markers, fmu_tables, readme_table
+    """docs/fmus.md, the README's table of the FMUs and the model's table of nominal quantities are
+    what the generator writes from the specs and the records (run: python -m camless_fmu.analysis.docgen)."""
+    from camless_fmu.analysis.docgen import COMMAND, QUANTITIES, between_markers, fmu_tables, model_quantities, readme_table
 
     assert (ROOT / "docs" / "fmus.md").read_text() == fmu_tables(), f"run: {COMMAND}"
     readme = (ROOT / "README.md").read_text()
     assert between_markers(readme, COMMAND, readme_table()) == readme, f"run: {COMMAND}"
+    model = (ROOT / "docs" / "model.md").read_text()
+    assert between_markers(model, QUANTITIES, model_quantities()) == model, f"run: {COMMAND}"
+    assert "| mechanics natural frequency sqrt(c_n / a_n) | 2.58e+03 | Hz | derived |" in model
 
 
 def test_readme_table_of_the_fmus_lists_every_port_once():
@@ -337,6 +340,11 @@ def test_a_document_without_the_markers_is_refused(tmp_path):
         write_docs(tmp_path)
     (tmp_path / "README.md").write_text("a\n<!-- begin: python -m camless_fmu.analysis.docgen -->\nold\n"
                                          "<!-- end: python -m camless_fmu.analysis.docgen -->\nb\n")
+    (tmp_path / "docs" / "model.md").write_text("no table here\n")
+    with pytest.raises(ValueError, match="model.md: no markers"):
+        write_docs(tmp_path)
+    (tmp_path / "docs" / "model.md").write_text("<!-- begin: python -m camless_fmu.analysis.docgen: quantities -->\n"
+                                                "<!-- end: python -m camless_fmu.analysis.docgen: quantities -->\n")
     write_docs(tmp_path)
     text = (tmp_path / "README.md").read_text()
     assert text.startswith("a\n") and text.endswith("b\n") and "old" not in text and "| `PositionSensor` |" in text
