@@ -7,7 +7,9 @@
 #   JOBS=4 bash tools/mutation.sh     # more workers
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python3 -m pip install --quiet "mutmut==3.3.1"
+# 3.8.1: mutmut 3.3.1 reads pytest's item._nodeid, which pytest 9 (what the test extra installs) no
+# longer has, and stops before the first mutant
+python3 -m pip install --quiet "mutmut==3.8.1"
 rm -rf mutants
 # mutmut mutates the .py files: the compiled modules beside them (camless_fmu._compiled) must
 # not be what the tests import

@@ -11,7 +11,8 @@ import sys
 from pathlib import Path
 
 STATUS = {1: "killed", 3: "killed", -24: "timeout", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped",
-          35: "suspicious", 36: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", None: "not checked"}
+          35: "suspicious", 36: "timeout", 37: "killed", 24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault",
+          -9: "segfault", None: "not checked"}
 
 
 def main(root="mutants") -> int:
@@ -31,7 +32,7 @@ def main(root="mutants") -> int:
     killed = total["killed"] + total["timeout"]
     tested = sum(total.values()) - total["not checked"] - total["skipped"]
     print("# Mutation testing: the run\n")
-    print("Written by `tools/mutation_report.py` after `bash tools/mutation.sh` (mutmut 3.3.1 over "
+    print("Written by `tools/mutation_report.py` after `bash tools/mutation.sh` (mutmut 3.8.1 over "
           "`src/camless_fmu/physics/`, the FMU-free tests). A timeout counts as killed.\n")
     print(f"**{killed} of {tested} mutants killed ({100 * killed / max(tested, 1):.1f} %)**; "
           f"{total['survived']} survived, {total['no tests']} not reached by any of the tests.\n")
