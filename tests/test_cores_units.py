@@ -537,3 +537,82 @@ def test_a_view_holds_every_field_and_derived_quantity_of_its_record(names):
         assert list(views.StageView.NAMES) == [n for n in views.view_names(control.ControllerParams)
                                                if n in views.view_names(control.PIDParams)]
         assert set(shared) <= set(views.StageView.NAMES)
+
+
+def test_every_kind_of_field_is_checked_at_construction():
+    """The range check of a record (``params.base``), field kind by kind: a whole float is an
+    integer, anything else not; a Boolean is 0, 1, True or False; a real is a finite number within
+    its range, the lower end open or closed as declared; each refusal names the record, the field
+    and the value."""
+    from dataclasses import dataclass
+
+    from camless_fmu.physics.params.base import P, P_default, _Checked
+
+    @dataclass(frozen=True)
+    class Rec(_Checked):
+        n: int = P(2, "", 1, 5, "a count", kind="int")
+        b: bool = P(False, "", 0, 1, "a switch", kind="bool")
+        x: float = P(1.0, "m", 0, 2, "a length", "paper", lo_open=True)
+        y: float = P(0.5, "s", -1, 1, "a time")
+
+    @dataclass(frozen=True)
+    class Other(Rec):
+        y: float = P_default(Rec, "y", -0.5)
+
+    r = Rec(n=4.0, b=1, x=2.0, y=-1.0)
+    assert (r.n, type(r.n), r.b, type(r.b), r.x, r.y) == (4, int, True, bool, 2.0, -1.0)
+    assert Rec(n=1, y=1).n == 1 and Rec(b=0).b is False and Rec(b=True).b is True
+    for kw, message in (({"n": 2.5}, "Rec.n = 2.5: must be an integer"), ({"n": True}, "Rec.n = True: must be an integer"),
+                        ({"n": "3"}, "Rec.n = '3': must be an integer"), ({"b": 2}, "Rec.b = 2: must be a boolean"),
+                        ({"x": "a"}, "Rec.x = 'a': not a number"), ({"x": None}, "Rec.x = None: not a number"),
+                        ({"x": math.nan}, "Rec.x = nan: must be finite"), ({"y": -math.inf}, "Rec.y = -inf: must be finite"),
+                        ({"x": 0.0}, "Rec.x = 0.0 m: outside the valid range (0, 2]"),
+                        ({"x": 2.0000001}, "Rec.x = 2.0000001 m: outside the valid range (0, 2]"),
+                        ({"y": -1.0000001}, "Rec.y = -1.0000001 s: outside the valid range [-1, 1]"),
+                        ({"n": 0}, "Rec.n = 0 : outside the valid range [1, 5]"), ({"n": 6}, "Rec.n = 6 : outside")):
+        with pytest.raises(ParameterError) as e:
+            Rec(**kw)
+        assert str(e.value).startswith(message), (kw, str(e.value))
+    assert Rec(x=1e-300).x == 1e-300 and Rec(y=-1.0).y == -1.0
+    rows = describe(Rec)
+    assert [r["name"] for r in rows] == ["n", "b", "x", "y"]
+    assert rows[2] == dict(name="x", default=1.0, unit="m", min=0, max=2, description="a length", source="paper",
+                           kind="real")
+    assert rows[0]["kind"] == "int" and rows[1]["kind"] == "bool" and rows[3]["source"] == "estimate"
+    o = Other()
+    assert o.y == -0.5 and describe(Other)[3] == dict(rows[3], default=-0.5)
+    with pytest.raises(ParameterError, match=r"Other.y = 2 s: outside the valid range \[-1, 1\]"):
+        Other(y=2)
+    changed = with_overrides(r, {"y": 0.25, "n": 3})
+    assert (changed.y, changed.n, changed.x, r.y) == (0.25, 3, 2.0, -1.0)
+    with pytest.raises(ParameterError, match=r"^Rec: unknown parameter\(s\) u, z; known: b, n, x, y$"):
+        with_overrides(r, {"z": 1, "u": 2})
+
+
+def test_the_controllers_model_of_a_plant_takes_each_value_from_the_plant():
+    """``ControllerModel.from_plant``: every field from the plant records it names (a plant whose
+    every parameter differs from the nominal one), and the nominal plant gives the default model;
+    a drive whose upper limit is not above its lower one is refused."""
+    from dataclasses import fields
+
+    from camless_fmu.physics.params import ControllerParams, PIDParams
+
+    pz = PiezoElectricalParams(D_x=0.9 * PiezoElectricalParams().D_x, V_h=7.0)
+    sv = ServoValveParams(M_p=0.02, K_x=4e7, K=2e6, D=30.0, W=8.0, M_SK=3e-3, K_SK=3e4, D_SK=12.0, D_oil=40.0)
+    hy = HydraulicParams(m_v=0.07, T_M=1.5e-3, V_chamber=2.5e-6, bulk_modulus=1.2e9, G_p=6e-12, A_AK=1.2e-4, K2Lidx=2e-7,
+                         p_S=180e5, C_d=0.55, x_sk_null=0.3e-3, F_gas_peak=650.0, x_gas=1.2e-3)
+    m = ControllerModel.from_plant(pz, sv, hy)
+    want = dict(a_n=sv.a_n, b_n=sv.b_n, c_n=sv.c_n, K_x=sv.K_x, W=sv.W, b_hyst=pz.D_x, a_hyst=pz.D_x * pz.V_h,
+                T_H=hy.T_H, T_M=hy.T_M, V_H=hy.V_H, V_M=hy.V_M, A_AK=hy.A_AK, K2Lidx=hy.K2Lidx, K_q=hy.K_q,
+                x_sk_null=hy.x_sk_null, F_gas_peak=hy.F_gas_peak, x_gas=hy.x_gas, p_S=hy.p_S)
+    assert {f.name for f in fields(ControllerModel)} == set(want)
+    for name, value in want.items():
+        assert getattr(m, name) == value, name
+        assert getattr(m, name) != getattr(ControllerModel(), name), name
+    nominal = ControllerModel.from_plant(PiezoElectricalParams(), ServoValveParams(), HydraulicParams())
+    assert nominal == ControllerModel()
+    assert m.c_m == 1.0 + m.V_H * m.V_M * m.A_AK * (m.A_AK + m.K2Lidx) and m.d_m == m.V_H * m.V_M * m.A_AK
+    for rec in (ControllerParams, PIDParams):
+        with pytest.raises(ParameterError, match=rf"{rec.__name__}: V_max = 100.0 V must exceed V_min = 100.0 V"):
+            rec(V_min=100.0, V_max=100.0)
+        assert rec(V_min=99.0, V_max=100.0).V_max == 100.0

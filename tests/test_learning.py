@@ -520,3 +520,140 @@ def test_camless_fmu_loop_refuses_bad_input_in_one_line(argv, expected, capsys):
     assert main(["loop", *argv]) == 1
     err = capsys.readouterr().err
     assert expected in err and err.count("\n") == 1, err
+
+
+# -- the learning's arithmetic, against a second computation -----------------------------------------
+def _progress_apart(X, ev, same_speed=False):
+    """The progress (L1) of each sample of the event ``ev`` on the last event's reference ``X``,
+    computed apart from ``CycleLearning``: outside the band within 5 % of the lift, the point of
+    the branch the reference is on (rising until its velocity turns negative) where ``X`` takes
+    the present reference, linear between its points; inside it, or where no point is found, the
+    last progress advanced at the rate found since the first sample the lift told."""
+    X = np.asarray(X)
+    peak = int(np.argmax(X))
+    idx = np.arange(len(X), dtype=float)
+    up, down = (X[:peak + 1], idx[:peak + 1]), (X[peak:][::-1], idx[peak:][::-1])
+    out, rising, first, rate, g = [], True, None, 1.0, 0.0
+    for n, (x, v) in enumerate(ev):
+        rising = rising and v >= 0.0
+        xs, gs = up if rising else down
+        found = x < 0.95 * X[peak] and xs[0] <= x <= xs[-1]
+        if found:
+            g = float(np.interp(x, xs, gs))
+            if first is None:
+                first = (n, g)
+            elif n - first[0] >= 4:
+                rate = (g - first[1]) / (n - first[0])
+        else:
+            g = g + rate if n > 0 else 0.0
+        out.append(g)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("rpm", [8000.0, 6000.0, 9000.0])
+def test_the_progress_and_the_correction_taken_there_as_computed_apart(rpm):
+    """(L1), (L2): after an event at 8000 rpm, the correction taken at each sample of an event at
+    ``rpm`` is the learned one at its progress, linear between the grid's points and 0 off the
+    grid; the progress as :func:`_progress_apart` computes it, to rounding."""
+    L = CycleLearning(TS, 1.0, 0, 1e9, 0.0, 1e9)
+    ev8 = _event(8000.0)
+    for x, v in ev8:
+        L.step(False, x, v, 0.0, True)
+    L.step(True, 0.0, 0.0, 0.0, False)
+    X = list(L.X)
+    assert X == [x for x, _ in ev8] and L.peak == int(np.argmax(X)) and L.lift == max(X)
+    N = len(X)
+    L.u = [0.3 * i + 0.01 * i * i for i in range(N)]           # a correction that is not linear in its index
+    ev = _event(rpm)
+    got = np.array([L.step(False, x, v, 0.0, True) for x, v in ev])
+    g = _progress_apart(X, ev)
+    inside = (g >= 0.0) & (g <= N - 1)
+    i = np.minimum(np.floor(g), N - 2).astype(int)
+    u = np.array(L.u + [0.0])
+    want = np.where(inside, u[i] + (g - i) * (u[i + 1] - u[i]), 0.0)
+    assert np.allclose(got, want, rtol=0, atol=1e-9 * max(L.u))
+    if rpm == 8000.0:
+        assert np.allclose(g, np.arange(len(ev)), rtol=0, atol=1e-9)     # at the last event's speed, the sample
+    assert L.step(False, ev[0][0], ev[0][1], 0.0, False) == 0.0         # not applied: 0, whatever was learned
+
+
+def test_the_update_as_computed_apart():
+    """(L3): at the end of an event, u = sat(Q{(1 - f) u_applied + gamma e[n + m]}), the error
+    m = lead + delay samples later (its last value beyond the tail), Q the zero-phase filter; the
+    tail records the ``lead + delay`` samples after the reference rests, and an event that begins
+    within the tail ends the last one with the errors it has."""
+    rng = np.random.default_rng(3)
+    lead, delay, gamma, f, limit, corner = 4, 2, 0.8, 0.1, 8e-6, 3000.0
+    L = CycleLearning(TS, gamma, lead, corner, f, limit)
+    a, keep = math.exp(-2.0 * math.pi * corner * TS), 1.0 - f
+    ev = _event()
+    N = len(ev)
+    u_prev = np.zeros(N)
+    for event in range(3):
+        e = rng.normal(0.0, 20e-6, N + lead + delay)
+        applied = [L.sample(False, False, x, v, x - e[n], delay) for n, (x, v) in enumerate(ev)]
+        assert np.allclose(applied, u_prev, rtol=0, atol=1e-15)    # the last update, at the same speed
+        for k in range(lead + delay):                              # the tail: the error, the target at rest
+            assert L.sample(True, False, 0.0, 0.0, L.target(True, 0.0, 0.0) - e[N + k], delay) == 0.0
+            assert L.active and L.tail == k + 1
+        L.sample(True, False, 0.0, 0.0, 0.0, delay)                # the tail is full: the update
+        assert not L.active and L.events == event + 1
+        m = lead + delay
+        v = [keep * u_prev[i] + gamma * e[i + m] for i in range(N)]
+        want = np.clip(zero_phase_lowpass(v, a), -limit, limit)
+        assert np.allclose(L.u, want, rtol=0, atol=1e-18) and max(abs(want)) == limit
+        u_prev = want
+    # an event that begins within the tail: the update runs on the errors recorded so far
+    for n, (x, v) in enumerate(ev):
+        L.step(False, x, v, 1e-6, True)
+    L.step(True, 0.0, 0.0, 2e-6, False)
+    L.step(False, ev[0][0], ev[0][1], 0.0, True)               # the next event, one sample into the tail
+    v = [keep * u_prev[i] + gamma * (1e-6 if i + m < N else 2e-6) for i in range(N)]
+    assert L.events == 4 and np.allclose(L.u, np.clip(zero_phase_lowpass(v, a), -limit, limit), rtol=0, atol=1e-18)
+    assert L.active and L.n == 1 and L.x_now == [ev[0][0]]
+
+
+def test_an_event_too_short_or_too_long_teaches_nothing():
+    """A single sample is no event to learn from; one longer than ``MAX_SAMPLES`` (a reference that
+    never rests) neither, and its samples beyond the bound get no correction."""
+    L = CycleLearning(TS, 1.0, 0, 2000.0, 0.0, 1.0)
+    L.step(False, 1e-3, 1.0, 5e-6, True)
+    L.step(True, 0.0, 0.0, 0.0, False)
+    assert L.events == 0 and L.u == [] and L.X == []
+    n = CycleLearning.MAX_SAMPLES
+    L.u = [1e-6] * 10 ** 6                      # a correction there is, to be taken up to the bound
+    got = [L.step(False, 1e-3, 1.0, 5e-6, True) for _ in range(n + 3)]
+    assert got[n - 1] == 1e-6 and got[n:] == [0.0] * 3
+    assert L.n == n and len(L.e_now) == n
+    L.step(True, 0.0, 0.0, 0.0, False)
+    assert L.events == 0 and len(L.u) == 10 ** 6
+
+
+def test_the_landing_target_at_its_edges_and_the_state_snapshot():
+    """The target (:class:`LandingTarget`): not raised at the height itself, nor while the
+    reference stands or rises; the margin after the event comes down a step a tail sample, to 0
+    and no lower; without a margin, the reference and 0. A saved state does not move with the
+    learning, and a restored one is not the saved one's lists."""
+    p = ControllerParams(learning=True)
+    L = CycleLearning(TS, 1.0, 3, 2000.0, 0.0, 1.0, LandingTarget.of(p))
+    h, M, step = p.landing_height, p.learning_landing_margin, p.landing_speed * TS
+    assert L.target(False, h, -1.0) == h and L.target(False, 0.5 * h, 0.0) == 0.5 * h
+    assert L.target(False, 0.0, -1.0) == M
+    L.tail = 4
+    assert L.target(True, 5.0, 1.0) == pytest.approx(M - 5 * step, abs=1e-18)
+    L.tail = int(M / step) + 3
+    assert L.target(True, 0.0, 0.0) == 0.0
+    plain = CycleLearning(TS, 1.0, 3, 2000.0, 0.0, 1.0)
+    assert plain.target(False, 0.5 * h, -1.0) == 0.5 * h and plain.target(True, 0.0, 0.0) == 0.0
+    ev = _event()
+    for x, v in ev[:50]:
+        L.sample(False, False, x, v, 0.0, 1)
+    assert L.delay == 1
+    s = L.get_state()
+    L.sample(False, False, ev[50][0], ev[50][1], 0.0, 1)
+    assert len(s["x_now"]) == 50 and len(L.x_now) == 51 and s["n"] == 50
+    other = CycleLearning(TS, 1.0, 3, 2000.0, 0.0, 1.0, LandingTarget.of(p))
+    other.set_state(s)
+    assert other.x_now == s["x_now"] and other.x_now is not s["x_now"] and other.n == 50
+    other.sample(False, True, ev[50][0], ev[50][1], 1.0, 1)     # seated: no error learned, whatever is measured
+    assert other.e_now[-1] == 0.0 and len(s["e_now"]) == 50
