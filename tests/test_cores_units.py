@@ -616,3 +616,75 @@ def test_the_controllers_model_of_a_plant_takes_each_value_from_the_plant():
         with pytest.raises(ParameterError, match=rf"{rec.__name__}: V_max = 100.0 V must exceed V_min = 100.0 V"):
             rec(V_min=100.0, V_max=100.0)
         assert rec(V_min=99.0, V_max=100.0).V_max == 100.0
+
+
+def test_the_velocity_law_of_62_as_written():
+    """Eq. (62) with the signs corrected, the paper's outer law (``paper_law``, or the velocity
+    surface ``outer_surface = 0``): s_o = lambda e_v + e_a and, with the reference's velocity
+    differenced, Q = (a_m (j_ref + lambda (dv_ref - a) + eta* s_o) + c_m v + b_m a) / d_m."""
+    from camless_fmu.physics.params import ControllerParams
+    from camless_fmu.physics.phases import SampleData
+
+    for method in (0, 1):
+        p = ControllerParams(paper_law=True, method=method)
+        c = CascadeController(p)
+        m, Ts, lam = c.m, p.Ts, p.lambda_outer
+        eta = p.eta_outer / (1.0 + p.eta_outer * Ts) if method == 0 else p.eta_outer
+        a_m, b_m = m.T_H * m.T_M, m.T_H + m.T_M
+        s = SampleData()
+        s.j_ref, s.v_v, s.a_v = 40.0, 1.5, 300.0
+        v_prev = None
+        for v_ref, e_v, e_a in ((1.0, 0.02, -3.0), (1.2, -0.01, 5.0), (0.9, 0.03, 1.0)):
+            s.v_ref = v_ref
+            Q, s_o = c._velocity_law(e_v, e_a, s)
+            dv = 0.0 if v_prev is None else (v_ref - v_prev) / Ts
+            assert s_o == pytest.approx(lam * e_v + e_a, rel=1e-12)
+            want = (a_m * (s.j_ref + lam * (dv - s.a_v) + eta * s_o) + m.c_m * s.v_v + b_m * s.a_v) / m.d_m
+            assert Q == pytest.approx(want, rel=1e-12)
+            v_prev = v_ref
+
+
+def test_the_papers_branch_rule_and_the_learnings_delay():
+    """The paper's branch rule (``branch_from_play = false``): q = 1 while the piezo position
+    reference rises, q = 2 while it falls, kept while it stands. The learning's lead grows by the
+    valve's measured delay, rounded, only where the inner loop is two samples late or more."""
+    from camless_fmu.physics.params import ControllerParams
+
+    c = CascadeController(ControllerParams(branch_from_play=False))
+    c.holding, c.q = False, 2
+    seen = []
+    for x in (1e-5, 1e-5, 2e-5, 3e-5, 3e-5, 2.5e-5, 2.5e-5, 2.6e-5):
+        c.x_p_ref = x
+        c._branch(0.0)
+        seen.append(c.q)
+    assert seen == [2, 2, 1, 1, 1, 2, 2, 1]
+    for n_p, n_v, want in ((0, 0.5, 0), (1, 1.5, 0), (2, 3.0, 3), (2, 2.5, 3), (3, 3.4, 3), (3, 3.6, 4)):
+        c.timing.n_p, c.timing.n_v = n_p, n_v
+        assert c._learn_delay() == want, (n_p, n_v)
+
+
+def test_the_error_models_step_by_step_and_the_coupling_refused():
+    """(39) and (40)-(41) against a loop written out, with a cancellation error that varies from
+    sample to sample (Forward Euler passes Delta(k-1), Backward Euler Delta(k)) and a start other
+    than 0; another method is refused by name. A stack whose coupling k^2 reaches 1 is refused,
+    just below 1 taken."""
+    from camless_fmu.physics.error_models import error_recursion
+
+    Ts, eta, e0 = 20e-6, 3e4, 0.2
+    delta = [math.sin(0.3 * k) + 0.1 * k for k in range(40)]
+    fe, be = [e0], [e0]
+    for k in range(1, 40):
+        fe.append((1.0 - Ts * eta) * fe[-1] + Ts * delta[k - 1])
+        be.append((be[-1] + Ts * delta[k]) / (1.0 + Ts * eta))
+    assert error_recursion("forward", eta, Ts, delta, e0) == pytest.approx(fe, rel=1e-13, abs=0)
+    assert error_recursion("backward", eta, Ts, delta, e0) == pytest.approx(be, rel=1e-13, abs=0)
+    assert error_recursion("backward", eta, Ts, [1.0]) == [0.0]
+    with pytest.raises(ValueError, match="method must be 'forward' or 'backward', not 'midpoint'"):
+        error_recursion("midpoint", eta, Ts, delta)
+    p = PiezoElectricalParams()
+    k1 = p.C_z / (p.D_x * p.K_x)                     # the D_y at which k^2 = 1
+    assert PiezoElectricalParams(D_y=0.999 * k1).coupling_k2 == pytest.approx(0.999)
+    for D_y in (k1, 1.5 * k1):
+        with pytest.raises(ParameterError, match=r"^PiezoElectricalParams: coupling k\^2 = D_x D_y K_x / C_z = "
+                                                 r"1(\.5)? >= 1; the back charge would make the clamped capacitance"):
+            PiezoElectricalParams(D_y=D_y)
