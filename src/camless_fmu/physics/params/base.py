@@ -13,7 +13,10 @@ class ParameterError(ValueError):
     """A parameter value outside its valid range (the message names field, value and range)."""
 
 
-def P(default, unit: str, lo: float, hi: float, description: str, source: str = "estimate",
+# P and P_default run while the records' classes are defined, at import, before the mutation run
+# (tools/mutation.sh) can switch a mutant on: no test can kill a mutant of theirs, so the run leaves
+# them out; what they build is tested (tests/test_cores_units.py, the records' metadata)
+def P(default, unit: str, lo: float, hi: float, description: str, source: str = "estimate",  # pragma: no mutate block
       lo_open: bool = False, kind: str = "real"):
     """A parameter field with its unit, valid range ``[lo, hi]`` (or ``(lo, hi]``) and source."""
     return field(default=default, metadata=dict(unit=unit, min=lo, max=hi, lo_open=lo_open,
@@ -21,7 +24,7 @@ def P(default, unit: str, lo: float, hi: float, description: str, source: str = 
                                                 kind=kind))
 
 
-def P_default(record_type, name: str, default):
+def P_default(record_type, name: str, default):  # pragma: no mutate block
     """The parameter ``name`` of ``record_type`` with another default, for a record that derives
     from it: the unit, range, description and source stay declared once, where ``record_type``
     declares them."""

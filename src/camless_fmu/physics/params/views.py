@@ -28,7 +28,7 @@ def view_names(record_type) -> tuple:
     return tuple(f.name for f in fields(record_type)) + tuple(props)
 
 
-def _common(names: tuple, other: tuple) -> tuple:
+def _common(names: tuple, other: tuple) -> tuple:  # pragma: no mutate block (runs at import, as params.P)
     """The names of ``names`` that ``other`` has too, in the order of ``names``."""
     return tuple(n for n in names if n in other)
 
