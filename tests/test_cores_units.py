@@ -537,3 +537,154 @@ def test_a_view_holds_every_field_and_derived_quantity_of_its_record(names):
         assert list(views.StageView.NAMES) == [n for n in views.view_names(control.ControllerParams)
                                                if n in views.view_names(control.PIDParams)]
         assert set(shared) <= set(views.StageView.NAMES)
+
+
+def test_every_kind_of_field_is_checked_at_construction():
+    """The range check of a record (``params.base``), field kind by kind: a whole float is an
+    integer, anything else not; a Boolean is 0, 1, True or False; a real is a finite number within
+    its range, the lower end open or closed as declared; each refusal names the record, the field
+    and the value."""
+    from dataclasses import dataclass
+
+    from camless_fmu.physics.params.base import P, P_default, _Checked
+
+    @dataclass(frozen=True)
+    class Rec(_Checked):
+        n: int = P(2, "", 1, 5, "a count", kind="int")
+        b: bool = P(False, "", 0, 1, "a switch", kind="bool")
+        x: float = P(1.0, "m", 0, 2, "a length", "paper", lo_open=True)
+        y: float = P(0.5, "s", -1, 1, "a time")
+
+    @dataclass(frozen=True)
+    class Other(Rec):
+        y: float = P_default(Rec, "y", -0.5)
+
+    r = Rec(n=4.0, b=1, x=2.0, y=-1.0)
+    assert (r.n, type(r.n), r.b, type(r.b), r.x, r.y) == (4, int, True, bool, 2.0, -1.0)
+    assert Rec(n=1, y=1).n == 1 and Rec(b=0).b is False and Rec(b=True).b is True
+    for kw, message in (({"n": 2.5}, "Rec.n = 2.5: must be an integer"), ({"n": True}, "Rec.n = True: must be an integer"),
+                        ({"n": "3"}, "Rec.n = '3': must be an integer"), ({"b": 2}, "Rec.b = 2: must be a boolean"),
+                        ({"x": "a"}, "Rec.x = 'a': not a number"), ({"x": None}, "Rec.x = None: not a number"),
+                        ({"x": math.nan}, "Rec.x = nan: must be finite"), ({"y": -math.inf}, "Rec.y = -inf: must be finite"),
+                        ({"x": 0.0}, "Rec.x = 0.0 m: outside the valid range (0, 2]"),
+                        ({"x": 2.0000001}, "Rec.x = 2.0000001 m: outside the valid range (0, 2]"),
+                        ({"y": -1.0000001}, "Rec.y = -1.0000001 s: outside the valid range [-1, 1]"),
+                        ({"n": 0}, "Rec.n = 0 : outside the valid range [1, 5]"), ({"n": 6}, "Rec.n = 6 : outside")):
+        with pytest.raises(ParameterError) as e:
+            Rec(**kw)
+        assert str(e.value).startswith(message), (kw, str(e.value))
+    assert Rec(x=1e-300).x == 1e-300 and Rec(y=-1.0).y == -1.0
+    rows = describe(Rec)
+    assert [r["name"] for r in rows] == ["n", "b", "x", "y"]
+    assert rows[2] == dict(name="x", default=1.0, unit="m", min=0, max=2, description="a length", source="paper",
+                           kind="real")
+    assert rows[0]["kind"] == "int" and rows[1]["kind"] == "bool" and rows[3]["source"] == "estimate"
+    o = Other()
+    assert o.y == -0.5 and describe(Other)[3] == dict(rows[3], default=-0.5)
+    with pytest.raises(ParameterError, match=r"Other.y = 2 s: outside the valid range \[-1, 1\]"):
+        Other(y=2)
+    changed = with_overrides(r, {"y": 0.25, "n": 3})
+    assert (changed.y, changed.n, changed.x, r.y) == (0.25, 3, 2.0, -1.0)
+    with pytest.raises(ParameterError, match=r"^Rec: unknown parameter\(s\) u, z; known: b, n, x, y$"):
+        with_overrides(r, {"z": 1, "u": 2})
+
+
+def test_the_controllers_model_of_a_plant_takes_each_value_from_the_plant():
+    """``ControllerModel.from_plant``: every field from the plant records it names (a plant whose
+    every parameter differs from the nominal one), and the nominal plant gives the default model;
+    a drive whose upper limit is not above its lower one is refused."""
+    from dataclasses import fields
+
+    from camless_fmu.physics.params import ControllerParams, PIDParams
+
+    pz = PiezoElectricalParams(D_x=0.9 * PiezoElectricalParams().D_x, V_h=7.0)
+    sv = ServoValveParams(M_p=0.02, K_x=4e7, K=2e6, D=30.0, W=8.0, M_SK=3e-3, K_SK=3e4, D_SK=12.0, D_oil=40.0)
+    hy = HydraulicParams(m_v=0.07, T_M=1.5e-3, V_chamber=2.5e-6, bulk_modulus=1.2e9, G_p=6e-12, A_AK=1.2e-4, K2Lidx=2e-7,
+                         p_S=180e5, C_d=0.55, x_sk_null=0.3e-3, F_gas_peak=650.0, x_gas=1.2e-3)
+    m = ControllerModel.from_plant(pz, sv, hy)
+    want = dict(a_n=sv.a_n, b_n=sv.b_n, c_n=sv.c_n, K_x=sv.K_x, W=sv.W, b_hyst=pz.D_x, a_hyst=pz.D_x * pz.V_h,
+                T_H=hy.T_H, T_M=hy.T_M, V_H=hy.V_H, V_M=hy.V_M, A_AK=hy.A_AK, K2Lidx=hy.K2Lidx, K_q=hy.K_q,
+                x_sk_null=hy.x_sk_null, F_gas_peak=hy.F_gas_peak, x_gas=hy.x_gas, p_S=hy.p_S)
+    assert {f.name for f in fields(ControllerModel)} == set(want)
+    for name, value in want.items():
+        assert getattr(m, name) == value, name
+        assert getattr(m, name) != getattr(ControllerModel(), name), name
+    nominal = ControllerModel.from_plant(PiezoElectricalParams(), ServoValveParams(), HydraulicParams())
+    assert nominal == ControllerModel()
+    assert m.c_m == 1.0 + m.V_H * m.V_M * m.A_AK * (m.A_AK + m.K2Lidx) and m.d_m == m.V_H * m.V_M * m.A_AK
+    for rec in (ControllerParams, PIDParams):
+        with pytest.raises(ParameterError, match=rf"{rec.__name__}: V_max = 100.0 V must exceed V_min = 100.0 V"):
+            rec(V_min=100.0, V_max=100.0)
+        assert rec(V_min=99.0, V_max=100.0).V_max == 100.0
+
+
+def test_the_velocity_law_of_62_as_written():
+    """Eq. (62) with the signs corrected, the paper's outer law (``paper_law``, or the velocity
+    surface ``outer_surface = 0``): s_o = lambda e_v + e_a and, with the reference's velocity
+    differenced, Q = (a_m (j_ref + lambda (dv_ref - a) + eta* s_o) + c_m v + b_m a) / d_m."""
+    from camless_fmu.physics.params import ControllerParams
+    from camless_fmu.physics.phases import SampleData
+
+    for method in (0, 1):
+        p = ControllerParams(paper_law=True, method=method)
+        c = CascadeController(p)
+        m, Ts, lam = c.m, p.Ts, p.lambda_outer
+        eta = p.eta_outer / (1.0 + p.eta_outer * Ts) if method == 0 else p.eta_outer
+        a_m, b_m = m.T_H * m.T_M, m.T_H + m.T_M
+        s = SampleData()
+        s.j_ref, s.v_v, s.a_v = 40.0, 1.5, 300.0
+        v_prev = None
+        for v_ref, e_v, e_a in ((1.0, 0.02, -3.0), (1.2, -0.01, 5.0), (0.9, 0.03, 1.0)):
+            s.v_ref = v_ref
+            Q, s_o = c._velocity_law(e_v, e_a, s)
+            dv = 0.0 if v_prev is None else (v_ref - v_prev) / Ts
+            assert s_o == pytest.approx(lam * e_v + e_a, rel=1e-12)
+            want = (a_m * (s.j_ref + lam * (dv - s.a_v) + eta * s_o) + m.c_m * s.v_v + b_m * s.a_v) / m.d_m
+            assert Q == pytest.approx(want, rel=1e-12)
+            v_prev = v_ref
+
+
+def test_the_papers_branch_rule_and_the_learnings_delay():
+    """The paper's branch rule (``branch_from_play = false``): q = 1 while the piezo position
+    reference rises, q = 2 while it falls, kept while it stands. The learning's lead grows by the
+    valve's measured delay, rounded, only where the inner loop is two samples late or more."""
+    from camless_fmu.physics.params import ControllerParams
+
+    c = CascadeController(ControllerParams(branch_from_play=False))
+    c.holding, c.q = False, 2
+    seen = []
+    for x in (1e-5, 1e-5, 2e-5, 3e-5, 3e-5, 2.5e-5, 2.5e-5, 2.6e-5):
+        c.x_p_ref = x
+        c._branch(0.0)
+        seen.append(c.q)
+    assert seen == [2, 2, 1, 1, 1, 2, 2, 1]
+    for n_p, n_v, want in ((0, 0.5, 0), (1, 1.5, 0), (2, 3.0, 3), (2, 2.5, 3), (3, 3.4, 3), (3, 3.6, 4)):
+        c.timing.n_p, c.timing.n_v = n_p, n_v
+        assert c._learn_delay() == want, (n_p, n_v)
+
+
+def test_the_error_models_step_by_step_and_the_coupling_refused():
+    """(39) and (40)-(41) against a loop written out, with a cancellation error that varies from
+    sample to sample (Forward Euler passes Delta(k-1), Backward Euler Delta(k)) and a start other
+    than 0; another method is refused by name. A stack whose coupling k^2 reaches 1 is refused,
+    just below 1 taken."""
+    from camless_fmu.physics.error_models import error_recursion
+
+    Ts, eta, e0 = 20e-6, 3e4, 0.2
+    delta = [math.sin(0.3 * k) + 0.1 * k for k in range(40)]
+    fe, be = [e0], [e0]
+    for k in range(1, 40):
+        fe.append((1.0 - Ts * eta) * fe[-1] + Ts * delta[k - 1])
+        be.append((be[-1] + Ts * delta[k]) / (1.0 + Ts * eta))
+    assert error_recursion("forward", eta, Ts, delta, e0) == pytest.approx(fe, rel=1e-13, abs=0)
+    assert error_recursion("backward", eta, Ts, delta, e0) == pytest.approx(be, rel=1e-13, abs=0)
+    assert error_recursion("backward", eta, Ts, [1.0]) == [0.0]
+    with pytest.raises(ValueError, match="method must be 'forward' or 'backward', not 'midpoint'"):
+        error_recursion("midpoint", eta, Ts, delta)
+    p = PiezoElectricalParams()
+    k1 = p.C_z / (p.D_x * p.K_x)                     # the D_y at which k^2 = 1
+    assert PiezoElectricalParams(D_y=0.999 * k1).coupling_k2 == pytest.approx(0.999)
+    for D_y in (k1, 1.5 * k1):
+        with pytest.raises(ParameterError, match=r"^PiezoElectricalParams: coupling k\^2 = D_x D_y K_x / C_z = "
+                                                 r"1(\.5)? >= 1; the back charge would make the clamped capacitance"):
+            PiezoElectricalParams(D_y=D_y)

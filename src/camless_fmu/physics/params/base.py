@@ -6,19 +6,29 @@ import dataclasses
 import math
 from dataclasses import field, fields
 
-__all__ = ["ParameterError", "P", "describe", "with_overrides"]
+__all__ = ["ParameterError", "P", "P_default", "describe", "with_overrides"]
 
 
 class ParameterError(ValueError):
     """A parameter value outside its valid range (the message names field, value and range)."""
 
 
-def P(default, unit: str, lo: float, hi: float, description: str, source: str = "estimate",
+# P and P_default run while the records' classes are defined, at import, before the mutation run
+# (tools/mutation.sh) can switch a mutant on: no test can kill a mutant of theirs, so the run leaves
+# them out; what they build is tested (tests/test_cores_units.py, the records' metadata)
+def P(default, unit: str, lo: float, hi: float, description: str, source: str = "estimate",  # pragma: no mutate block
       lo_open: bool = False, kind: str = "real"):
     """A parameter field with its unit, valid range ``[lo, hi]`` (or ``(lo, hi]``) and source."""
     return field(default=default, metadata=dict(unit=unit, min=lo, max=hi, lo_open=lo_open,
                                                 description=description, source=source,
                                                 kind=kind))
+
+
+def P_default(record_type, name: str, default):  # pragma: no mutate block
+    """The parameter ``name`` of ``record_type`` with another default, for a record that derives
+    from it: the unit, range, description and source stay declared once, where ``record_type``
+    declares them."""
+    return field(default=default, metadata=record_type.__dataclass_fields__[name].metadata)
 
 
 class _Checked:
