@@ -7,8 +7,13 @@ if "MUTANT_UNDER_TEST" in os.environ:
     # a mutation run (tools/mutation.sh) runs the tests in mutmut's copy of the project: import
     # camless_fmu from that copy, not from the editable install
     sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
-    sys.path.insert(0, os.path.abspath("src"))
-    for _name in [m for m in sys.modules if m == "camless_fmu" or m.startswith("camless_fmu.")]:
+    _src = os.path.abspath("src")
+    sys.path.insert(0, _src)
+    # mutmut runs pytest more than once in one process: what the first run imported from the copy
+    # stays (purged again, the records' classes would be defined twice and an exception class of
+    # the one would not be the other's)
+    for _name in [m for m in sys.modules if (m == "camless_fmu" or m.startswith("camless_fmu."))
+                  and not (getattr(sys.modules[m], "__file__", None) or "").startswith(_src)]:
         del sys.modules[_name]
 
 import pytest
