@@ -486,42 +486,6 @@ def test_the_learning_holds_with_the_flip_at_rest_and_a_settled_hold_after_the_s
     assert [c["x_v"] for c in share["cycles"]] == [c["x_v"] for c in without_share["cycles"]]
 
 
-# -- the host from the command line ----------------------------------------------------------------
-def test_camless_fmu_loop_prints_the_figures_of_each_cycle(tmp_path, capsys):
-    """``camless-fmu loop``: the cycles of :func:`run_cycles` with the parameters, the order and
-    the speeds given, printed and written as the host computes them."""
-    import json
-
-    from camless_fmu.cli import main
-
-    out = tmp_path / "loop.json"
-    assert main(["loop", "--cycles", "2", "--order", "plant first", "--rpm", "8000,7000",
-                 "--set", "controller.learning=1", "--json", str(out)]) == 0
-    printed = capsys.readouterr().out
-    got = json.loads(out.read_text())
-    want = run_cycles(2, "gauss-seidel", ("lift", "hydraulic", "servo", "piezo", "controller"),
-                      {"controller": {"learning": True}}, [8000.0, 7000.0])["cycles"]
-    assert [c["error"] for c in got["cycles"]] == [c["error"] for c in want]
-    assert [c["rpm"] for c in got["cycles"]] == [8000.0, 7000.0] and got["parameters"] == {"controller": {"learning": True}}
-    assert f"    2    7000  {100 * want[1]['error']:9.3f}" in printed
-
-
-@pytest.mark.parametrize("argv, expected", [
-    (["--cycles", "1.5"], "--cycles 1.5: the loop runs whole engine cycles"),
-    (["--set", "controller.eta=3"], "controller.eta: component controller has no parameter 'eta'"),
-    (["--set", "lift.rpm=0"], "lift.rpm = 0 1/min is outside its range [1, 20000] 1/min"),
-    (["--rpm", "8000,fast"], "--rpm '8000,fast': expected a speed"),
-    (["--order", "lift,controller"], "--order 'lift,controller': a named order"),
-    (["--set", "valve.lift=1"], "valve.lift: the loop has no component 'valve'"),
-])
-def test_camless_fmu_loop_refuses_bad_input_in_one_line(argv, expected, capsys):
-    from camless_fmu.cli import main
-
-    assert main(["loop", *argv]) == 1
-    err = capsys.readouterr().err
-    assert expected in err and err.count("\n") == 1, err
-
-
 # -- the learning's arithmetic, against a second computation -----------------------------------------
 def _progress_apart(X, ev, same_speed=False):
     """The progress (L1) of each sample of the event ``ev`` on the last event's reference ``X``,

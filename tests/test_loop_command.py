@@ -57,16 +57,17 @@ def test_the_orders_report_uses_the_hosts_orders():
 
 
 @pytest.mark.parametrize("args, names", [
-    (["--order", "controller,piezo,servo,lift"], "--order"),
-    (["--order", "sideways"], "--order"),
+    (["--order", "controller,piezo,servo,lift"], "--order 'controller,piezo,servo,lift': a named order"),
+    (["--order", "sideways"], "--order 'sideways': a named order"),
     (["--rpm", "-5"], "lift.rpm"),
-    (["--rpm", "fast"], "--rpm"),
+    (["--rpm", "8000,fast"], "--rpm '8000,fast': expected a speed"),
     (["--rpm", "8000,7000,6000", "--cycles", "2"], "3 speeds for 2 cycles"),
-    (["--cycles", "1.5"], "whole engine cycles"),
+    (["--cycles", "1.5"], "--cycles 1.5: the loop runs whole engine cycles"),
     (["--cycles", "0"], "cycles"),
+    (["--set", "lift.rpm=0"], "lift.rpm = 0 1/min is outside its range [1, 20000] 1/min"),
     (["--set", "hydraulic.C_d=2"], "C_d"),
-    (["--set", "hydraulic.nope=1"], "no parameter 'nope'"),
-    (["--set", "engine.rpm=1"], "no component 'engine'"),
+    (["--set", "controller.eta=3"], "controller.eta: component controller has no parameter 'eta'"),
+    (["--set", "engine.rpm=1"], "engine.rpm: the loop has no component 'engine'"),
 ])
 def test_a_bad_value_is_refused_in_one_line_naming_it_before_anything_runs(args, names, capsys, monkeypatch):
     def refuse(*a, **k):
@@ -82,3 +83,14 @@ def test_the_speeds_fill_the_cycles_with_the_last_one():
     assert cycles.loop_speeds("8000,6000", 4) == [8000.0, 6000.0, 6000.0, 6000.0]
     with pytest.raises(InputError, match="lift.rpm"):
         cycles.loop_speeds("8000,0", 3)
+
+
+def test_speeds_per_cycle_an_order_and_learning_as_given():
+    """Two cycles at 8000 then 7000 rpm, the plant first, learning on: the figures the command
+    writes and prints are those of run_cycles with the same values."""
+    r = cycles.run_loop("2", order="plant first", rpm="8000,7000", sets={"controller.learning": "1"})
+    want = cycles.run_cycles(2, "gauss-seidel", ("lift", "hydraulic", "servo", "piezo", "controller"),
+                             {"controller": {"learning": True}}, [8000.0, 7000.0])["cycles"]
+    assert [c["error"] for c in r["cycles"]] == [c["error"] for c in want]
+    assert r["rpm"] == [8000.0, 7000.0] and r["parameters"] == {"controller": {"learning": True}}
+    assert f"    2    7000  {100 * want[1]['error']:9.3f}" in cycles.cycles_table(r["cycles"], "gauss-seidel", r["order"])
